@@ -1,0 +1,304 @@
+"""Time integration of the direct model (eq. (24)) with ``scipy.integrate.solve_ivp``.
+
+The integrated state is the object's — its pose, twist, elastic coordinates and their rates; the arms follow by
+closing the loops at every evaluation (:meth:`CooperativeSystem.state_from_object`), so the closure residual stays
+at the inverse-kinematics tolerance for the whole run (projection, not stabilisation). Pose coordinates: planar
+``(x, y, θ)``; spatial position plus a unit quaternion ``(x, y, z, w)`` renormalised at every read.
+
+Stiff objects (beams with kHz modes) are integrated with Radau, given an analytic approximation of the stiff part of
+the Jacobian: the elastic forces ``K q_e + D q̇_e`` through the system inertia of eq. (24). Finite differences of the
+right-hand side would resolve the inverse-kinematics rounding and stall the Newton iterations.
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import scipy.integrate
+from scipy.spatial.transform import Rotation
+
+from coopdyn import coupling
+from coopdyn.errors import CoopdynError, SimulationError
+from coopdyn.system import CooperativeSystem, State
+
+TorqueFunction = Callable[[float, State], np.ndarray]
+
+#: ω_max · dt above which "auto" switches from DOP853 to Radau.
+STIFFNESS_THRESHOLD = 30.0
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A simulated run sampled every ``dt``; T samples. Arrays are indexed by sample first.
+
+    Attributes:
+        t: (T,) time (s). pose: (T, 4, 4) world pose of p. twist, dtwist: (T, dim) object twist and acceleration.
+        qe, dqe, ddqe: (T, N) elastic coordinates, rates and accelerations. q, dq, ddq: (T, nq) all arms' joints.
+        tau: (T, a) actuated torques. wrenches: (T, c) grasp wrenches of all arms, concatenated in arm order
+        (world axes, eq. (13)). closure: (T,) closure residual. energy: (T,) total mechanical energy (J).
+        power: (T,) power of the actuated torques τ · q̇_a (W).
+    """
+
+    t: np.ndarray
+    pose: np.ndarray
+    twist: np.ndarray
+    dtwist: np.ndarray
+    qe: np.ndarray
+    dqe: np.ndarray
+    ddqe: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    tau: np.ndarray
+    wrenches: np.ndarray
+    closure: np.ndarray
+    energy: np.ndarray
+    power: np.ndarray
+    method: str = ""
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Flat named columns (T,) for tables: pose as position and rotation vector, then every array."""
+        table = {"t": self.t}
+        rotation = Rotation.from_matrix(self.pose[:, :3, :3]).as_rotvec()
+        for k, axis in enumerate("xyz"):
+            table[f"p_{axis}"] = self.pose[:, k, 3]
+        for k, axis in enumerate("xyz"):
+            table[f"rot_{axis}"] = rotation[:, k]
+        for name in ("twist", "dtwist", "qe", "dqe", "ddqe", "q", "dq", "ddq", "tau", "wrenches"):
+            values = getattr(self, name)
+            for k in range(values.shape[1]):
+                table[f"{name}_{k}"] = values[:, k]
+        for name in ("closure", "energy", "power"):
+            table[name] = getattr(self, name)
+        return table
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write :meth:`columns` as CSV (header row, one row per sample)."""
+        path = Path(path)
+        table = self.columns()
+        with path.open("w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(table)
+            writer.writerows(np.column_stack(list(table.values())).tolist())
+        return path
+
+    def to_npz(self, path: str | Path) -> Path:
+        """Write every array to a compressed ``.npz``."""
+        path = Path(path)
+        np.savez_compressed(path, **{f.name: np.asarray(getattr(self, f.name)) for f in fields(self)})
+        return path
+
+
+class _ObjectCoordinates:
+    """Maps between the ODE vector ``y = [pose coordinates, twist, q_e, q̇_e]`` and system states."""
+
+    def __init__(self, system: CooperativeSystem) -> None:
+        self.system = system
+        self.planar = system.motion == "planar"
+        self.n_pose = 3 if self.planar else 7
+        self.dim, self.n_modes = system.dim, system.n_modes
+        self.q_guess: np.ndarray | None = None
+
+    def pack(self, state: State) -> np.ndarray:
+        pose = state.pose
+        if self.planar:
+            coordinates = np.array([pose[0, 3], pose[1, 3], np.arctan2(pose[1, 0], pose[0, 0])])
+        else:
+            coordinates = np.concatenate((pose[:3, 3], Rotation.from_matrix(pose[:3, :3]).as_quat()))
+        return np.concatenate((coordinates, state.twist, state.qe, state.dqe))
+
+    def split(self, y: np.ndarray):
+        n, d, m = self.n_pose, self.dim, self.n_modes
+        return y[:n], y[n : n + d], y[n + d : n + d + m], y[n + d + m :]
+
+    def pose(self, coordinates: np.ndarray) -> np.ndarray:
+        pose = np.eye(4)
+        if self.planar:
+            c, s = np.cos(coordinates[2]), np.sin(coordinates[2])
+            pose[:2, :2] = [[c, -s], [s, c]]
+            pose[:2, 3] = coordinates[:2]
+        else:
+            pose[:3, :3] = Rotation.from_quat(coordinates[3:] / np.linalg.norm(coordinates[3:])).as_matrix()
+            pose[:3, 3] = coordinates[:3]
+        return pose
+
+    def state(self, y: np.ndarray) -> State:
+        coordinates, twist, qe, dqe = self.split(y)
+        state = self.system.state_from_object(self.pose(coordinates), twist, qe, dqe, q_guess=self.q_guess)
+        self.q_guess = state.q
+        return state
+
+    def pose_rate(self, coordinates: np.ndarray, twist: np.ndarray) -> np.ndarray:
+        if self.planar:
+            return twist.copy()
+        x, y, z, w = coordinates[3:] / np.linalg.norm(coordinates[3:])
+        wx, wy, wz = twist[3:]
+        # q̇ = ½ [ω; 0] ⊗ q for a world-axes angular velocity, scalar-last quaternions.
+        quaternion_rate = 0.5 * np.array(
+            [
+                wx * w + wy * z - wz * y,
+                -wx * z + wy * w + wz * x,
+                wx * y - wy * x + wz * w,
+                -wx * x - wy * y - wz * z,
+            ]
+        )
+        return np.concatenate((twist[:3], quaternion_rate))
+
+
+def simulate(
+    system: CooperativeSystem,
+    state: State,
+    tau_fn: TorqueFunction,
+    t_final: float,
+    dt: float,
+    method: str = "auto",
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
+    progress: bool | None = None,
+) -> Trajectory:
+    """Integrate the direct model from ``state`` for ``t_final`` seconds, sampled every ``dt``.
+
+    Args:
+        system: the cooperative system.
+        state: initial closed state (e.g. :meth:`CooperativeSystem.initial_state`).
+        tau_fn: ``tau_fn(t, state) -> (a,)`` actuated torques.
+        t_final, dt: duration and output step (s).
+        method: ``"auto"`` (DOP853, or Radau when the fastest mode makes the problem stiff: ω_max · dt > 30), or any
+            ``solve_ivp`` method name.
+        rtol, atol: integrator tolerances (``atol`` on positions; velocity tolerances are scaled by each mode's ω).
+        progress: show a tqdm bar (default: only when stderr is a terminal).
+    Raises:
+        SimulationError: the run diverged, hit a singular or unreachable configuration, or torques were not finite.
+    """
+    if not (np.isfinite(t_final) and np.isfinite(dt) and t_final > 0 and 0 < dt <= t_final):
+        raise SimulationError(f"need 0 < dt <= t_final, finite; got t_final={t_final!r}, dt={dt!r}")
+    coordinates = _ObjectCoordinates(system)
+    coordinates.q_guess = state.q
+    omega_max = 2 * np.pi * float(np.max(system.object.frequencies_hz, initial=0.0))
+    if method == "auto":
+        method = "Radau" if omega_max * dt > STIFFNESS_THRESHOLD else "DOP853"
+    y0 = coordinates.pack(state)
+    times = np.linspace(0.0, t_final, round(t_final / dt) + 1)
+    bar = _progress_bar(t_final, progress)
+
+    def torques(t: float, current: State) -> np.ndarray:
+        tau = np.asarray(tau_fn(t, current), dtype=float)
+        if tau.shape != (system.n_actuated,) or not np.all(np.isfinite(tau)):
+            raise SimulationError(
+                f"tau_fn returned {tau!r} at t = {t:.6g} s; expected {system.n_actuated} finite torques"
+            )
+        return tau
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        try:
+            current = coordinates.state(y)
+            dnu = coupling.solve_direct(system.equation(current, check=False), torques(t, current))
+        except SimulationError:
+            raise
+        except CoopdynError as error:
+            raise SimulationError(f"the run stopped at t = {t:.6g} s: {error}") from error
+        if not np.all(np.isfinite(dnu)):
+            raise SimulationError(f"the run diverged at t = {t:.6g} s (non-finite accelerations)")
+        if bar is not None:
+            bar.update(max(0.0, t - bar.n))
+        pose_coordinates, twist, _, dqe = coordinates.split(y)
+        return np.concatenate(
+            (coordinates.pose_rate(pose_coordinates, twist), dnu[: system.dim], dqe, dnu[system.dim :])
+        )
+
+    options = {}
+    if method in ("Radau", "BDF", "LSODA"):
+        options["jac"] = lambda t, y: _stiff_jacobian(system, coordinates, y)
+    tolerance = np.full(y0.shape, atol)
+    if system.n_modes:
+        # q̇_e ≈ ω q_e: scale the velocity tolerances so that every mode is resolved to the same relative accuracy.
+        omegas = 2 * np.pi * np.asarray(system.object.frequencies_hz)
+        tolerance[-system.n_modes :] = atol * np.maximum(omegas, 1.0)
+    try:
+        result = scipy.integrate.solve_ivp(
+            rhs, (0.0, t_final), y0, method=method, t_eval=times, rtol=rtol, atol=tolerance, **options
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    if not result.success:
+        raise SimulationError(f"the integrator ({method}) failed at t = {result.t[-1]:.6g} s: {result.message}")
+    return _sample(system, coordinates, result.t, result.y.T, torques, method)
+
+
+def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
+    rows = []
+    for t, y in zip(times, ys, strict=True):
+        state = coordinates.state(y)
+        solution = system.direct_solution(state, torques(t, state))
+        power = solution.tau @ state.dq[system.actuated_dofs]
+        rows.append((state, solution, system.closure_residual(state), system.energy(state)["total"], power))
+    states = [row[0] for row in rows]
+    solutions = [row[1] for row in rows]
+
+    def stack(values, width):
+        return np.array(values, dtype=float).reshape(len(times), width)
+
+    return Trajectory(
+        t=np.asarray(times),
+        pose=np.array([s.pose for s in states]),
+        twist=stack([s.twist for s in states], system.dim),
+        dtwist=stack([s.dtwist for s in solutions], system.dim),
+        qe=stack([s.qe for s in states], system.n_modes),
+        dqe=stack([s.dqe for s in states], system.n_modes),
+        ddqe=stack([s.ddqe for s in solutions], system.n_modes),
+        q=stack([s.q for s in states], system.nq),
+        dq=stack([s.dq for s in states], system.nq),
+        ddq=stack([s.ddq for s in solutions], system.nq),
+        tau=stack([s.tau for s in solutions], system.n_actuated),
+        wrenches=np.array([np.concatenate(s.wrenches) for s in solutions]),
+        closure=np.array([row[2] for row in rows]),
+        energy=np.array([row[3] for row in rows]),
+        power=np.array([row[4] for row in rows]),
+        method=method,
+    )
+
+
+def _stiff_jacobian(system: CooperativeSystem, coordinates: _ObjectCoordinates, y: np.ndarray) -> np.ndarray:
+    """Approximate ∂ẏ/∂y: kinematic identities plus the elastic forces through the inertia of eq. (24)."""
+    n_pose, dim, n_modes = coordinates.n_pose, system.dim, system.n_modes
+    size = y.size
+    jacobian = np.zeros((size, size))
+    twist_rows = slice(n_pose, n_pose + dim)
+    qe_rows = slice(n_pose + dim, n_pose + dim + n_modes)
+    dqe_rows = slice(n_pose + dim + n_modes, size)
+    if coordinates.planar:
+        jacobian[:n_pose, twist_rows] = np.eye(dim)
+    else:
+        jacobian[:3, n_pose : n_pose + 3] = np.eye(3)
+    jacobian[qe_rows, dqe_rows] = np.eye(n_modes)
+    if n_modes:
+        equation = system.equation(coordinates.state(y), check=False)
+        inverse_mass = np.linalg.inv(equation.mass)
+        elastic_columns = inverse_mass[:, dim:]
+        accelerations = np.r_[twist_rows, dqe_rows]
+        jacobian[np.ix_(accelerations, np.r_[qe_rows])] = -elastic_columns @ system.object.stiffness
+        jacobian[np.ix_(accelerations, np.r_[dqe_rows])] = -elastic_columns @ system.object.damping
+    return jacobian
+
+
+def _progress_bar(t_final: float, progress: bool | None):
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=t_final,
+        unit="s",
+        desc="simulating",
+        leave=False,
+        delay=1.0,
+        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s",
+    )

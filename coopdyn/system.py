@@ -1,0 +1,586 @@
+"""`CooperativeSystem`: n arms + one object + grasps, with the paper's direct and inverse models.
+
+The system's state is the object's: its pose, twist and elastic coordinates. Each arm is non-redundant for its grasp
+(``L_iᵀ J_i`` square), so the arms' joint positions and velocities follow from the object's state by closing the
+loops (:meth:`CooperativeSystem.state_from_object`). The models are those of ``coopdyn.coupling`` (eqs. (14)–(31)).
+
+Frames and shapes: twists ``[v_p; ω_p]`` of p's origin in world axes, projected on the system's motion basis
+(dim = 3 planar ``[vx, vy, ωz]``, 6 spatial); ``q``, ``dq`` concatenate every arm's joint vector in arm order;
+``tau`` concatenates every arm's actuated joint torques in arm order (a,).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from coopdyn import coupling
+from coopdyn.arm import Arm, operational_terms, selection_matrix
+from coopdyn.errors import DynamicsError, KinematicsError, ModelError, StateError
+
+#: Relative singular-value tolerance for the rank of W_s (classification, null spaces).
+RANK_RTOL = 1e-9
+#: Largest closure residual (m and rad) accepted by the dynamic models.
+CLOSURE_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class State:
+    """A closed, consistent state of the cooperative system.
+
+    Attributes:
+        q, dq: (nq,) all arms' joint positions and velocities, concatenated in arm order.
+        pose: (4, 4) world pose of the object frame p.
+        twist: (dim,) ``[v_p; ω_p]`` of p's origin, world axes, on the motion basis.
+        qe, dqe: (N,) elastic coordinates and their rates.
+    """
+
+    q: np.ndarray
+    dq: np.ndarray
+    pose: np.ndarray
+    twist: np.ndarray
+    qe: np.ndarray
+    dqe: np.ndarray
+
+
+@dataclass(frozen=True)
+class InitialSpec:
+    """The initial condition a system file describes: object pose (4×4), twist (dim,), qe, dqe (N,), IK seeds."""
+
+    pose: np.ndarray
+    twist: np.ndarray | None = None
+    qe: np.ndarray | None = None
+    dqe: np.ndarray | None = None
+    q_guess: Sequence[np.ndarray] | None = None
+
+
+@dataclass(frozen=True)
+class Classification:
+    """What :meth:`CooperativeSystem.classification` reports about W_s ((dim + N) × a).
+
+    ``kind`` is ``"rigid"`` (N = 0), ``"flexible"`` (rank < dim + N: some elastic motion cannot be controlled) or
+    ``"articulated"`` (full rank: every rigid and elastic acceleration can be imposed). ``redundancy = a − rank``
+    is the number of internal-wrench directions.
+    """
+
+    kind: str
+    rows: int
+    cols: int
+    rank: int
+    redundancy: int
+    rtol: float = RANK_RTOL
+    singular_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __str__(self) -> str:
+        return (
+            f"{self.kind}: W_s is {self.rows}x{self.cols}, rank {self.rank} (rtol {self.rtol:g}), "
+            f"redundancy {self.redundancy}"
+        )
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Everything one model evaluation gives: accelerations, torques, grasp wrenches and joint accelerations.
+
+    Attributes:
+        dtwist: (dim,) object acceleration V̇_p; ddqe: (N,) elastic accelerations.
+        tau: (a,) actuated torques.
+        wrenches: per arm, the wrench it applies on the object along its selected directions (c_i,), world axes
+            at the grasp point (eq. (13)).
+        ddq: (nq,) all arms' joint accelerations.
+    """
+
+    dtwist: np.ndarray
+    ddqe: np.ndarray
+    tau: np.ndarray
+    wrenches: list[np.ndarray]
+    ddq: np.ndarray
+
+
+class CooperativeSystem:
+    """n ≥ 2 serial arms holding one object (rigid, beam or articulated).
+
+    Args:
+        arms: the arms (:class:`coopdyn.Arm`), each non-redundant for its grasp selection.
+        object: a ``RigidObject``, ``BeamObject`` or ``ArticulatedObject`` (its frame p).
+        grasps: per arm, the 4×4 pose of its grasp frame in p (undeformed object).
+        selections: per arm, ``"weld"``, ``"planar"``, ``"point"`` or a 6 × c_i matrix L_i (world axes).
+        gravity: (3,) world gravity.
+        motion: ``"planar"`` (x–y plane, dim 3) or ``"spatial"`` (dim 6).
+        initial: the initial condition (see :meth:`initial_state`).
+        name: a label; source: the file it was loaded from, if any.
+        grasp_parts: per arm, the part (1 or 2) of an articulated object it holds, or None to find it by containment.
+    """
+
+    def __init__(
+        self,
+        arms: Sequence[Arm],
+        object,
+        grasps: Sequence[np.ndarray],
+        selections: Sequence,
+        gravity: Sequence[float] = (0.0, 0.0, -9.81),
+        motion: str = "spatial",
+        initial: InitialSpec | None = None,
+        name: str | None = None,
+        source: Path | None = None,
+        grasp_parts: Sequence[int | None] | None = None,
+    ) -> None:
+        self.name = name or "cooperative system"
+        self.source = source
+        if len(arms) < 2:
+            raise ModelError(f"{self.name}: a cooperative system needs at least 2 arms, got {len(arms)}")
+        if not (len(grasps) == len(selections) == len(arms)):
+            raise ModelError(f"{self.name}: {len(arms)} arms but {len(grasps)} grasps and {len(selections)} selections")
+        if motion not in ("planar", "spatial"):
+            raise ModelError(f"{self.name}: motion must be 'planar' or 'spatial', got {motion!r}")
+        self.arms = list(arms)
+        self.object = object
+        self.motion = motion
+        self.basis = coupling.motion_basis(motion)
+        self.dim = self.basis.shape[1]
+        self.gravity = _finite_vector("gravity", gravity, 3)
+        for arm in self.arms:
+            arm.set_gravity(self.gravity)
+        self.grasps = [_rigid_transform(f"grasps[{i}]", g) for i, g in enumerate(grasps)]
+        self.selections = [selection_matrix(s) if isinstance(s, str) else np.asarray(s, float) for s in selections]
+        self.n_modes = int(object.n_modes)
+        self._grasp_parts = {i: part for i, part in enumerate(grasp_parts or ()) if part is not None}
+        self.grasp_modes = [self._modes_at_grasp(i) for i in range(len(self.arms))]
+        self._check_non_redundant()
+        offsets = np.cumsum([0] + [arm.nv for arm in self.arms])
+        self._joint_slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(offsets)]
+        counts = np.cumsum([0] + [len(arm.actuated) for arm in self.arms])
+        self._tau_slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(counts)]
+        self.n_actuated = int(counts[-1])
+        self.nq = int(offsets[-1])
+        #: indices into q (nq,) of the actuated joints, in the order of tau.
+        self.actuated_dofs = np.concatenate(
+            [sl.start + np.asarray(arm.actuated, int) for sl, arm in zip(self._joint_slices, self.arms, strict=True)]
+        )
+        self.initial = initial
+        self._classification: Classification | None = None
+
+    # ------------------------------------------------------------------ construction checks
+    def _modes_at_grasp(self, index: int) -> np.ndarray:
+        point = self.grasps[index][:3, 3]
+        part = self._grasp_parts.get(index)
+        try:
+            modes = self.object.modes_at(point) if part is None else self.object.modes_at(point, part=part)
+        except ModelError as error:
+            raise ModelError(f"{self.name}: grasp of arm {index + 1} ({self.arms[index].name}): {error}") from None
+        return np.asarray(modes, float).reshape(6, self.n_modes)
+
+    def _check_non_redundant(self) -> None:
+        for arm, selection in zip(self.arms, self.selections, strict=True):
+            if selection.shape[1] != arm.nv:
+                raise ModelError(
+                    f"{self.name}: arm {arm.name!r} ({arm.urdf_path}) has {arm.nv} joints but its grasp constrains "
+                    f"{selection.shape[1]} directions; the cooperative model needs non-redundant arms "
+                    f"(L_iᵀ J_i square), as in the paper"
+                )
+
+    # ------------------------------------------------------------------ states
+    def initial_state(self) -> State:
+        """The closed, consistent state the system file describes (at rest unless it says otherwise)."""
+        if self.initial is None:
+            raise StateError(f"{self.name}: no initial condition was given; use state_from_object(pose, ...)")
+        spec = self.initial
+        return self.state_from_object(spec.pose, spec.twist, spec.qe, spec.dqe, spec.q_guess)
+
+    def state_from_object(
+        self,
+        pose: np.ndarray,
+        twist: np.ndarray | None = None,
+        qe: np.ndarray | None = None,
+        dqe: np.ndarray | None = None,
+        q_guess: np.ndarray | Sequence[np.ndarray] | None = None,
+    ) -> State:
+        """Close the loops for an object state: inverse kinematics of every arm, joint velocities from eq. (14).
+
+        Args:
+            pose: (4, 4) world pose of frame p.
+            twist: (dim,) object twist (default zero). qe, dqe: (N,) (default zero).
+            q_guess: IK seeds, (nq,) concatenated or one (m_i,) per arm; defaults to the initial spec's seeds.
+        Raises:
+            KinematicsError: an arm cannot reach its grasp (names the arm and the residual reached).
+        """
+        pose = self._check_pose("pose", pose)
+        twist = self._vector("twist", twist, self.dim)
+        qe = self._vector("qe", qe, self.n_modes)
+        dqe = self._vector("dqe", dqe, self.n_modes)
+        seeds = self._seeds(q_guess)
+        q_parts, dq_parts = [], []
+        omega = (self.basis @ twist)[3:]
+        for i, arm in enumerate(self.arms):
+            target = self.grasp_target(i, pose, qe)
+            q_i = arm.inverse_kinematics(target, seeds[i], self.selections[i])
+            kinematics = coupling.grasp_kinematics(
+                pose[:3, :3], omega, self.grasps[i][:3, 3], self.grasp_modes[i], qe, dqe, self.basis
+            )
+            jacobian = self.selections[i].T @ arm.terms(q_i, np.zeros(arm.nv)).J
+            grasp_twist = self.selections[i].T @ kinematics.grasp_map @ np.concatenate((twist, dqe))
+            q_parts.append(q_i)
+            dq_parts.append(_solve_square(jacobian, grasp_twist, arm))
+        return State(np.concatenate(q_parts), np.concatenate(dq_parts), pose, twist, qe, dqe)
+
+    def grasp_target(self, index: int, pose: np.ndarray, qe: np.ndarray) -> np.ndarray:
+        """World pose (4, 4) the grasp frame of arm ``index`` must reach: the deformed material frame at the grasp.
+
+        Position ``p + R (u_i + Φ_d q_e)``; orientation ``R exp(Φ_r q_e) R_Gi`` (small elastic rotation).
+        """
+        displacement = self.grasp_modes[index] @ qe
+        local = self.grasps[index].copy()
+        local[:3, 3] += displacement[:3]
+        local[:3, :3] = pin.exp3(displacement[3:]) @ local[:3, :3]
+        return pose @ local
+
+    def closure_residual(self, state: State) -> float:
+        """Largest loop-closure error over the arms (m and rad, on each grasp's selected directions); 0 when closed."""
+        residuals = [
+            np.max(np.abs(arm.pose_error(q, self.grasp_target(i, state.pose, state.qe), self.selections[i])))
+            for i, (arm, q) in enumerate(zip(self.arms, self.split_joints(state.q), strict=True))
+        ]
+        return float(max(residuals))
+
+    def split_joints(self, q: np.ndarray) -> list[np.ndarray]:
+        """Split a concatenated joint vector (nq,) into one vector per arm."""
+        return [q[sl] for sl in self._joint_slices]
+
+    def split_torques(self, tau: np.ndarray) -> list[np.ndarray]:
+        """Split the actuated torques (a,) into one vector per arm (a_i,)."""
+        return [tau[sl] for sl in self._tau_slices]
+
+    def full_torques(self, tau: np.ndarray) -> np.ndarray:
+        """Joint torques (nq,) with zeros at passive joints, from the actuated ones (a,)."""
+        full = np.zeros(self.nq)
+        full[self.actuated_dofs] = tau
+        return full
+
+    # ------------------------------------------------------------------ the models
+    def equation(self, state: State, check: bool = True) -> coupling.SystemEquation:
+        """Eq. (24) at ``state``: ``Ws τ = mass ν̇ + bias`` (see :class:`coopdyn.coupling.SystemEquation`)."""
+        if check:
+            self._check_state(state)
+        rotation = state.pose[:3, :3]
+        omega = (self.basis @ state.twist)[3:]
+        object_mass, object_bias = self.object.newton_euler(rotation, omega, state.qe, state.dqe, self.gravity)
+        grasps, operational = [], []
+        for i, (arm, q, dq) in enumerate(
+            zip(self.arms, self.split_joints(state.q), self.split_joints(state.dq), strict=True)
+        ):
+            grasps.append(
+                coupling.grasp_kinematics(
+                    rotation,
+                    omega,
+                    self.grasps[i][:3, 3],
+                    self.grasp_modes[i],
+                    state.qe,
+                    state.dqe,
+                    self.basis,
+                )
+            )
+            operational.append(operational_terms(arm.terms(q, dq), self.selections[i], arm.actuated, arm_name=arm.name))
+        return coupling.system_equation(object_mass, object_bias, self.basis, grasps, self.selections, operational)
+
+    def Ws(self, state: State) -> np.ndarray:
+        """System Jacobian W_s ((dim + N) × a) of eqs. (19)–(20) at ``state``."""
+        return self.equation(state).Ws
+
+    def classification(self, state: State | None = None) -> Classification:
+        """Classify the object from the rank of W_s at ``state`` (default: the initial state)."""
+        if state is None and self._classification is not None:
+            return self._classification
+        ws = self.Ws(self.initial_state() if state is None else state)
+        singular = np.linalg.svd(ws, compute_uv=False)
+        rank = int(np.sum(singular > RANK_RTOL * singular[0])) if singular.size and singular[0] > 0 else 0
+        rows, cols = ws.shape
+        if self.n_modes == 0:
+            kind = "rigid"
+        elif rank < rows:
+            kind = "flexible"
+        else:
+            kind = "articulated"
+        result = Classification(kind, rows, cols, rank, cols - rank, RANK_RTOL, singular)
+        if state is None:
+            self._classification = result
+        return result
+
+    def classify(self, state: State | None = None) -> str:
+        """``"rigid"``, ``"flexible"`` or ``"articulated"`` (see :meth:`classification`)."""
+        return self.classification(state).kind
+
+    def internal_wrench_basis(self, state: State) -> np.ndarray:
+        """Λ (a × r): columns span the null space of W_s (r = a − rank), in physical units.
+
+        Torques ``Λ F_int`` change no object or elastic acceleration; they add internal grasp wrenches only. The
+        basis is scaled so that ``F_int`` (r,) is the internal wrench arm 1 applies at its grasp (its first r
+        selected components, world axes), the other arms balancing it. When that block is singular the basis is
+        orthonormal instead.
+        """
+        return self._internal_basis(self.equation(state))
+
+    def _internal_basis(self, equation: coupling.SystemEquation) -> np.ndarray:
+        basis, _ = coupling.null_space(equation.Ws, RANK_RTOL)
+        r = basis.shape[1]
+        if r == 0:
+            return basis
+        wrench_rows = equation.actuated_maps[0] @ basis[self._tau_slices[0]]
+        # Stack further arms' wrench rows only when arm 1 has fewer selected directions than r.
+        extra = [
+            actuated @ basis[sl] for actuated, sl in zip(equation.actuated_maps[1:], self._tau_slices[1:], strict=True)
+        ]
+        rows = np.vstack([wrench_rows, *extra])[:r]
+        if np.linalg.cond(rows) < 1e8:
+            return basis @ np.linalg.inv(rows)
+        return basis
+
+    def direct_dynamics(self, state: State, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Direct model: object acceleration V̇_p (dim,) and elastic accelerations q̈_e (N,) from torques (a,)."""
+        tau = self._vector("tau", tau, self.n_actuated, default=False)
+        dnu = coupling.solve_direct(self.equation(state), tau)
+        return self._finite(dnu[: self.dim], "dtwist"), self._finite(dnu[self.dim :], "ddqe")
+
+    def reduced_rigid_model(self, state: State) -> coupling.ReducedRigidModel:
+        """The paper's two-step form (eqs. (27)–(31)) at ``state``: A, J_sys^{-T}, c and eq. (27)."""
+        return coupling.reduced_rigid_model(self.equation(state))
+
+    def inverse_dynamics(
+        self,
+        state: State,
+        dtwist: np.ndarray,
+        ddqe: np.ndarray | None = None,
+        internal: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Inverse model: actuated torques (a,) for a desired object acceleration.
+
+        - rigid / articulated (rank W_s = dim + N): ``τ = W_s⁺ (mass ν̇ + bias) + Λ F_int`` (eq. (26)); ``ddqe``
+          defaults to zero (articulated: vibration suppression).
+        - flexible (rank W_s < dim + N): only V̇_p can be imposed; ``τ = J_sys⁺ (A V̇_p + c) + Λ F_int`` (eq. (28))
+          and q̈_e then follows from eq. (27). Passing ``ddqe`` raises :class:`DynamicsError`.
+
+        ``internal`` (r,) is F_int in the basis of :meth:`internal_wrench_basis`.
+        """
+        return self.inverse_solution(state, dtwist, ddqe, internal).tau
+
+    def inverse_solution(
+        self,
+        state: State,
+        dtwist: np.ndarray,
+        ddqe: np.ndarray | None = None,
+        internal: np.ndarray | None = None,
+    ) -> Solution:
+        """:meth:`inverse_dynamics` with everything it implies: q̈_e, grasp wrenches and joint accelerations."""
+        dtwist = self._vector("dtwist", dtwist, self.dim, default=False)
+        equation = self.equation(state)
+        rows = self.dim + self.n_modes
+        _, rank = coupling.null_space(equation.Ws, RANK_RTOL)
+        if rank == rows:
+            ddqe = self._vector("ddqe", ddqe, self.n_modes)
+            dnu = np.concatenate((dtwist, ddqe))
+            required = equation.mass @ dnu + equation.bias
+            tau, *_ = np.linalg.lstsq(equation.Ws, required, rcond=None)
+        else:
+            if ddqe is not None and self.n_modes:
+                raise DynamicsError(
+                    f"{self.name}: the object is flexible (W_s is {rows}x{self.n_actuated}, rank "
+                    f"{rank} < {rows}): its elastic accelerations cannot be imposed; only the {self.dim} "
+                    f"components of the object acceleration can, q̈_e then follows from eq. (27)"
+                )
+            reduced = coupling.reduced_rigid_model(equation)
+            jsys_rank = np.linalg.matrix_rank(reduced.J_sys_inv_T, tol=RANK_RTOL * np.abs(reduced.J_sys_inv_T).max())
+            if jsys_rank < self.dim:
+                raise DynamicsError(
+                    f"{self.name}: J_sys^{{-T}} has rank {jsys_rank} < {self.dim}: the {self.n_actuated} actuated "
+                    f"joints cannot impose an arbitrary object acceleration; only a {jsys_rank}-dimensional "
+                    f"subspace is achievable"
+                )
+            tau, *_ = np.linalg.lstsq(reduced.J_sys_inv_T, reduced.A @ dtwist + reduced.c, rcond=None)
+            ddqe = reduced.elastic_accelerations(tau, dtwist)
+            dnu = np.concatenate((dtwist, ddqe))
+        if internal is not None:
+            basis = self._internal_basis(equation)
+            internal = self._vector("internal", internal, basis.shape[1], default=False)
+            tau = tau + basis @ internal
+        tau = self._finite(tau, "tau")
+        wrenches = coupling.grasp_wrenches(equation, self.split_torques(tau), dnu)
+        return Solution(dtwist, dnu[self.dim :], tau, wrenches, self._joint_accelerations(state, equation, dnu))
+
+    def direct_solution(self, state: State, tau: np.ndarray) -> Solution:
+        """:meth:`direct_dynamics` with grasp wrenches and joint accelerations."""
+        tau = self._vector("tau", tau, self.n_actuated, default=False)
+        equation = self.equation(state)
+        dnu = coupling.solve_direct(equation, tau)
+        dnu = self._finite(dnu, "acceleration")
+        wrenches = coupling.grasp_wrenches(equation, self.split_torques(tau), dnu)
+        return Solution(
+            dnu[: self.dim], dnu[self.dim :], tau, wrenches, self._joint_accelerations(state, equation, dnu)
+        )
+
+    def grasp_wrenches(
+        self, state: State, tau: np.ndarray, dtwist: np.ndarray, ddqe: np.ndarray | None = None
+    ) -> list[np.ndarray]:
+        """Eq. (13): the wrench each arm applies on the object (c_i,), world axes at its grasp point."""
+        tau = self._vector("tau", tau, self.n_actuated, default=False)
+        dnu = np.concatenate(
+            (
+                self._vector("dtwist", dtwist, self.dim, default=False),
+                self._vector("ddqe", ddqe, self.n_modes),
+            )
+        )
+        return coupling.grasp_wrenches(self.equation(state), self.split_torques(tau), dnu)
+
+    def joint_accelerations(self, state: State, dtwist: np.ndarray, ddqe: np.ndarray | None = None) -> np.ndarray:
+        """All arms' joint accelerations (nq,) implied by an object acceleration, from eq. (15)."""
+        dnu = np.concatenate(
+            (
+                self._vector("dtwist", dtwist, self.dim, default=False),
+                self._vector("ddqe", ddqe, self.n_modes),
+            )
+        )
+        return self._joint_accelerations(state, self.equation(state), dnu)
+
+    def _joint_accelerations(self, state: State, equation: coupling.SystemEquation, dnu: np.ndarray) -> np.ndarray:
+        parts = []
+        for i, (arm, q, dq) in enumerate(
+            zip(self.arms, self.split_joints(state.q), self.split_joints(state.dq), strict=True)
+        ):
+            terms = arm.terms(q, dq)
+            selection = self.selections[i]
+            grasp_acceleration = equation.grasp_wrench_maps[i].T @ dnu + equation.selected_drifts[i]
+            parts.append(_solve_square(selection.T @ terms.J, grasp_acceleration - selection.T @ terms.drift, arm))
+        return np.concatenate(parts)
+
+    # ------------------------------------------------------------------ energy
+    def energy(self, state: State) -> dict[str, float]:
+        """Kinetic, gravitational and elastic energy (J) of arms and object; ``total`` is their sum.
+
+        Potential energies are relative to each arm's root height and to p's origin at the world origin.
+        """
+        arm_kinetic = arm_potential = 0.0
+        for arm, q, dq in zip(self.arms, self.split_joints(state.q), self.split_joints(state.dq), strict=True):
+            arm_kinetic += pin.computeKineticEnergy(arm.model, arm.data, q, dq)
+            arm_potential += pin.computePotentialEnergy(arm.model, arm.data, q)
+        rotation, position = state.pose[:3, :3], state.pose[:3, 3]
+        omega = (self.basis @ state.twist)[3:]
+        object_mass, _ = self.object.newton_euler(rotation, omega, state.qe, state.dqe, np.zeros(3))
+        nu = np.concatenate((self.basis @ state.twist, state.dqe))
+        points = self.object.mass_points
+        deformed = points.position + np.einsum("kin,n->ki", points.phi_d, state.qe)
+        centre_of_mass = position + rotation @ (points.mass @ deformed) / points.mass.sum()
+        object_kinetic = 0.5 * nu @ object_mass @ nu
+        object_potential = -points.mass.sum() * self.gravity @ centre_of_mass
+        elastic = 0.5 * state.qe @ self.object.stiffness @ state.qe
+        parts = {
+            "arm_kinetic": float(arm_kinetic),
+            "arm_potential": float(arm_potential),
+            "object_kinetic": float(object_kinetic),
+            "object_potential": float(object_potential),
+            "elastic": float(elastic),
+        }
+        parts["total"] = float(sum(parts.values()))
+        return parts
+
+    # ------------------------------------------------------------------ input checks
+    def _check_state(self, state: State) -> None:
+        if not isinstance(state, State):
+            raise StateError(f"{self.name}: expected a coopdyn State, got {type(state).__name__}")
+        self._vector("q", state.q, self.nq, default=False)
+        self._vector("dq", state.dq, self.nq, default=False)
+        self._check_pose("pose", state.pose)
+        self._vector("twist", state.twist, self.dim, default=False)
+        self._vector("qe", state.qe, self.n_modes, default=False)
+        self._vector("dqe", state.dqe, self.n_modes, default=False)
+        residual = self.closure_residual(state)
+        if not residual <= CLOSURE_TOL:
+            raise StateError(
+                f"{self.name}: the state's loops are not closed (closure residual {residual:.3g} > {CLOSURE_TOL:g}); "
+                f"build states with state_from_object()"
+            )
+
+    def _vector(self, label: str, value, size: int, default: bool = True) -> np.ndarray:
+        if value is None:
+            if default:
+                return np.zeros(size)
+            raise StateError(f"{self.name}: {label} is required (expected shape ({size},))")
+        return _finite_vector(f"{self.name}: {label}", value, size, error=StateError)
+
+    def _check_pose(self, label: str, pose) -> np.ndarray:
+        pose = _rigid_transform(f"{self.name}: {label}", pose, error=StateError)
+        if self.motion == "planar":
+            rotation = pose[:3, :3]
+            if abs(pose[2, 3]) > 1e-9 or np.abs(rotation[2, :2]).max() > 1e-9 or abs(rotation[2, 2] - 1) > 1e-9:
+                raise StateError(
+                    f"{self.name}: {label} is not in the x–y plane of this planar system "
+                    f"(z = {pose[2, 3]:.3g}, rotation axis not z)"
+                )
+        return pose
+
+    def _seeds(self, q_guess) -> list[np.ndarray]:
+        if q_guess is None and self.initial is not None and self.initial.q_guess is not None:
+            q_guess = self.initial.q_guess
+        if q_guess is None:
+            return [pin.neutral(arm.model) for arm in self.arms]
+        if isinstance(q_guess, np.ndarray) and q_guess.ndim == 1:
+            q_guess = self.split_joints(_finite_vector(f"{self.name}: q_guess", q_guess, self.nq, error=StateError))
+        if len(q_guess) != len(self.arms):
+            raise StateError(f"{self.name}: q_guess needs one seed per arm ({len(self.arms)}), got {len(q_guess)}")
+        return [
+            _finite_vector(f"{self.name}: q_guess[{i}]", g, arm.nv, error=StateError)
+            for i, (arm, g) in enumerate(zip(self.arms, q_guess, strict=True))
+        ]
+
+    def _finite(self, value: np.ndarray, label: str) -> np.ndarray:
+        if not np.all(np.isfinite(value)):
+            raise DynamicsError(f"{self.name}: the model produced a non-finite {label} (singular configuration?)")
+        return value
+
+    def __repr__(self) -> str:
+        return (
+            f"CooperativeSystem({self.name!r}, {len(self.arms)} arms, {type(self.object).__name__}, "
+            f"motion={self.motion!r}, dim={self.dim}, N={self.n_modes}, a={self.n_actuated})"
+        )
+
+
+def _solve_square(matrix: np.ndarray, rhs: np.ndarray, arm: Arm) -> np.ndarray:
+    condition = np.linalg.cond(matrix)
+    if not condition < 1e10:
+        raise KinematicsError(
+            f"arm {arm.name!r} ({arm.urdf_path}): its grasp Jacobian is singular (condition number {condition:.3g})"
+        )
+    return np.linalg.solve(matrix, rhs)
+
+
+def _finite_vector(label: str, value, size: int, error: type[Exception] = ModelError) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{label}: expected {size} real numbers, got {value!r}") from None
+    if array.shape != (size,):
+        raise error(f"{label}: expected shape ({size},), got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise error(f"{label}: must be finite, got {array.tolist()}")
+    return array.copy()
+
+
+def _rigid_transform(label: str, value, error: type[Exception] = ModelError) -> np.ndarray:
+    try:
+        pose = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{label}: expected a 4x4 pose, got {value!r}") from None
+    if pose.shape != (4, 4):
+        raise error(f"{label}: expected a 4x4 pose, got shape {pose.shape}")
+    if not np.all(np.isfinite(pose)):
+        raise error(f"{label}: pose must be finite")
+    rotation = pose[:3, :3]
+    if (
+        np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-9
+        or np.linalg.det(rotation) < 0
+        or np.abs(pose[3] - [0, 0, 0, 1]).max() > 0
+    ):
+        raise error(f"{label}: not a rigid transform (rotation not orthonormal or last row not [0 0 0 1])")
+    return pose.copy()
