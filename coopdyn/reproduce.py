@@ -1,0 +1,214 @@
+"""Reproduce the paper's three case studies (section IV, Figs. 4–9) on this machine.
+
+Each case (``models/cases/{rigid,flexible,articulated}.toml``) starts at rest in static equilibrium and lifts the
+object by 10 cm along world y in 1 s (quintic rest-to-rest profile), simulated for 1.5 s:
+
+- rigid: computed torque through the inverse model (eq. (26)) with the internal force F_int = [0, 100, 0]
+  (arm 1's grasp wrench [fx, fy, mz], world axes) — Figs. 4 and 5;
+- flexible: joint-space tracking from the static-equilibrium torques (the 3 actuators cannot control the 22
+  elastic coordinates) — Figs. 6 and 7;
+- articulated: computed torque with vibration suppression, q̈_e = −k q_e − d q̇_e imposed through the full-rank
+  W_s — Figs. 8 and 9.
+
+The paper validates against ADAMS. Here, at every sample, the model's accelerations and grasp wrenches are compared
+with the independent closed-chain solution of :mod:`coopdyn.validation` (joint-space equations + Lagrange
+multipliers, the beam in its FE nodal coordinates) evaluated at the same state and torques.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from coopdyn import control, validation
+from coopdyn.config import load
+from coopdyn.simulate import Trajectory, simulate
+from coopdyn.system import CooperativeSystem
+
+CASES_DIR = Path(__file__).resolve().parent.parent / "models" / "cases"
+LIFT = np.array([0.0, 0.1, 0.0])
+LIFT_TIME = 1.0
+RUN_TIME = 1.5
+SAMPLE_TIME = 0.005
+INTERNAL_FORCE = np.array([0.0, 100.0, 0.0])
+ACCELERATION_LABELS = ("$\\dot v_x$ (m/s²)", "$\\dot v_y$ (m/s²)", "$\\dot\\omega_z$ (rad/s²)")
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """One reproduced case: its trajectory, the reference accelerations along it, and the summary figures."""
+
+    name: str
+    system: CooperativeSystem
+    trajectory: Trajectory
+    reference_dtwist: np.ndarray
+    reference_ddqe: np.ndarray
+    reference_wrenches: np.ndarray
+    figures: list[Path]
+
+    def errors(self) -> dict[str, float]:
+        """Maximum absolute and relative differences between the model and the reference along the run."""
+        traj = self.trajectory
+        scale = np.max(np.abs(self.reference_dtwist)) or 1.0
+        result = {
+            "max |ΔV̇_p|": float(np.max(np.abs(traj.dtwist - self.reference_dtwist))),
+            "max |ΔV̇_p| / max |V̇_p|": float(np.max(np.abs(traj.dtwist - self.reference_dtwist)) / scale),
+            "max |ΔF| (N, N·m)": float(np.max(np.abs(traj.wrenches - self.reference_wrenches))),
+            "max closure residual": float(np.max(traj.closure)),
+        }
+        if traj.ddqe.shape[1]:
+            elastic_scale = np.max(np.abs(self.reference_ddqe)) or 1.0
+            result["max |Δq̈_e| / max |q̈_e|"] = float(np.max(np.abs(traj.ddqe - self.reference_ddqe)) / elastic_scale)
+        return result
+
+
+def run_case(name: str, out: Path, run_time: float = RUN_TIME) -> CaseResult:
+    """Run one case (``"rigid"``, ``"flexible"`` or ``"articulated"``) and write its figures into ``out``."""
+    system = load(CASES_DIR / f"{name}.toml")
+    start = system.initial.pose
+    reference = control.translation_reference(system, start, LIFT, LIFT_TIME)
+    if name == "rigid":
+        state, _ = control.static_equilibrium(system, start)
+        tau_fn = control.computed_torque(system, reference, stiffness=100.0, damping=20.0, internal=INTERNAL_FORCE)
+    elif name == "articulated":
+        state, _ = control.static_equilibrium(system, start)
+        tau_fn = control.computed_torque(
+            system, reference, stiffness=100.0, damping=20.0, elastic_stiffness=400.0, elastic_damping=40.0
+        )
+    else:
+        state, tau_eq = control.static_equilibrium(system, start)
+        tau_fn = control.joint_tracking(system, reference, tau_eq, stiffness=2000.0, damping=100.0, deflection=state.qe)
+    trajectory = simulate(system, state, tau_fn, run_time, SAMPLE_TIME, rtol=1e-7, atol=1e-10)
+    ref_dtwist, ref_ddqe, ref_wrenches = _reference_along(system, trajectory)
+    result = CaseResult(name, system, trajectory, ref_dtwist, ref_ddqe, ref_wrenches, [])
+    return CaseResult(**{**result.__dict__, "figures": _figures(result, out)})
+
+
+def _reference_along(system: CooperativeSystem, trajectory: Trajectory):
+    dtwists, ddqes, wrenches = [], [], []
+    for k in range(trajectory.t.size):
+        state = validation.state_at(system, trajectory, k)
+        solution = validation.reference_solution(system, state, trajectory.tau[k])
+        dtwists.append(solution.dtwist)
+        ddqes.append(solution.ddqe)
+        wrenches.append(np.concatenate(solution.wrenches))
+    return np.array(dtwists), np.array(ddqes).reshape(trajectory.t.size, -1), np.array(wrenches)
+
+
+def _figures(result: CaseResult, out: Path) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    figures = [_acceleration_figure(result, out)]
+    if result.name == "rigid":
+        figures.append(_wrench_figure(result, out))
+    if result.trajectory.ddqe.shape[1]:
+        figures.append(_elastic_figure(result, out))
+    return figures
+
+
+_FIGURE_NUMBERS = {"rigid": (4, 5), "flexible": (7, 6), "articulated": (9, 8)}
+
+
+def _acceleration_figure(result: CaseResult, out: Path) -> Path:
+    traj = result.trajectory
+    number = _FIGURE_NUMBERS[result.name][0]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for k in range(traj.dtwist.shape[1]):
+        top.plot(traj.t, traj.dtwist[:, k], label=ACCELERATION_LABELS[k])
+        bottom.plot(traj.t, traj.dtwist[:, k] - result.reference_dtwist[:, k], label=ACCELERATION_LABELS[k])
+    top.set_title(f"Fig. {number} ({result.name} object): predicted object acceleration")
+    bottom.set_title("difference from the independent closed-chain solution")
+    bottom.set_xlabel("t (s)")
+    for axis in (top, bottom):
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / f"fig{number}_{result.name}_acceleration.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _wrench_figure(result: CaseResult, out: Path) -> Path:
+    traj = result.trajectory
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    labels = ("$f_x$ (N)", "$f_y$ (N)", "$m_z$ (N·m)")
+    for k in range(3):
+        top.plot(traj.t, traj.wrenches[:, k], label=f"arm 1 {labels[k]}")
+        bottom.plot(traj.t, traj.wrenches[:, k] - result.reference_wrenches[:, k], label=labels[k])
+    top.set_title(f"Fig. 5 (rigid object): arm 1 grasp wrench with F_int = {INTERNAL_FORCE.tolist()}")
+    bottom.set_title("difference from the independent closed-chain solution")
+    bottom.set_xlabel("t (s)")
+    for axis in (top, bottom):
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / "fig5_rigid_internal_force.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _elastic_figure(result: CaseResult, out: Path) -> Path:
+    traj = result.trajectory
+    number = _FIGURE_NUMBERS[result.name][1]
+    largest = np.argsort(-np.max(np.abs(result.reference_ddqe), axis=0))[:3]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for k in largest:
+        top.plot(traj.t, traj.ddqe[:, k], label=f"model $\\ddot q_{{e{k + 1}}}$")
+        top.plot(traj.t, result.reference_ddqe[:, k], "--", label=f"reference $\\ddot q_{{e{k + 1}}}$")
+        bottom.plot(traj.t, traj.ddqe[:, k] - result.reference_ddqe[:, k], label=f"$\\Delta\\ddot q_{{e{k + 1}}}$")
+    top.set_title(f"Fig. {number} ({result.name} object): elastic accelerations of the largest coordinates")
+    bottom.set_title("difference from the independent closed-chain solution")
+    bottom.set_xlabel("t (s)")
+    for axis in (top, bottom):
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    path = out / f"fig{number}_{result.name}_elastic.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def summary_table(results: list[CaseResult]) -> str:
+    """Markdown table of the maximum model-vs-reference differences of every case."""
+    lines = [
+        "| case | class | W_s | max abs ΔV̇_p | max rel ΔV̇_p | max rel Δq̈_e | max abs ΔF | max closure |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for result in results:
+        errors = result.errors()
+        report = result.system.classification()
+        lines.append(
+            f"| {result.name} | {report.kind} | {report.rows}×{report.cols} rank {report.rank} "
+            f"| {errors['max |ΔV̇_p|']:.2e} | {errors['max |ΔV̇_p| / max |V̇_p|']:.2e} "
+            f"| {errors.get('max |Δq̈_e| / max |q̈_e|', float('nan')):.2e} "
+            f"| {errors['max |ΔF| (N, N·m)']:.2e} | {errors['max closure residual']:.2e} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def reproduce(out: Path, cases: tuple[str, ...] = ("rigid", "flexible", "articulated")) -> Path:
+    """Run the cases, write their figures and ``summary.md`` into ``out``; returns the summary's path."""
+    out = Path(out)
+    results = [run_case(name, out) for name in cases]
+    summary = out / "summary.md"
+    body = [
+        "# coopdyn reproduce — the paper's three cases",
+        "",
+        f"Lift of {LIFT[1]:g} m in {LIFT_TIME:g} s, simulated {RUN_TIME:g} s, sampled every {SAMPLE_TIME:g} s. "
+        "Differences are between coopdyn's model (eq. (24)) and the independent closed-chain solution "
+        "(joint-space equations + Lagrange multipliers; nodal FE beam) at the same states and torques.",
+        "",
+        summary_table(results),
+        "Figures: " + ", ".join(f"[{p.name}]({p.name})" for r in results for p in r.figures),
+        "",
+    ]
+    summary.write_text("\n".join(body))
+    return summary
