@@ -47,7 +47,10 @@ def static_equilibrium(
     residual = np.inf
     for _ in range(max_iter):
         # bias(q_e) ≈ bias_0 + [0; K] Δq_e: solve W_s τ − [0; K] q_e_new = bias − [0; K] q_e.
-        unknowns, *_ = np.linalg.lstsq(np.hstack((equation.Ws, -stiffness)), equation.bias - stiffness @ qe, rcond=None)
+        matrix = np.hstack((equation.Ws, -stiffness))
+        column_scale = 1.0 / np.linalg.norm(matrix, axis=0)
+        scaled, *_ = np.linalg.lstsq(matrix * column_scale, equation.bias - stiffness @ qe, rcond=None)
+        unknowns = scaled * column_scale
         tau, qe = unknowns[: system.n_actuated], unknowns[system.n_actuated :]
         state = system.state_from_object(pose, qe=qe, q_guess=state.q)
         equation = system.equation(state)

@@ -195,7 +195,8 @@ def _spd_solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         raise DynamicsError(
             "the total inertia of eq. (24) is not positive definite (a singular configuration?)"
         ) from error
-    return scale * scipy.linalg.cho_solve(factor, scale * rhs, check_finite=False)
+    weights = scale if rhs.ndim == 1 else scale[:, None]
+    return weights * scipy.linalg.cho_solve(factor, weights * rhs, check_finite=False)
 
 
 @dataclass(frozen=True)

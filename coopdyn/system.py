@@ -400,6 +400,10 @@ class CooperativeSystem:
                     f"subspace is achievable"
                 )
             tau, *_ = np.linalg.lstsq(reduced.J_sys_inv_T, reduced.A @ dtwist + reduced.c, rcond=None)
+            # One step of iterative refinement against the one-shot direct model: the stiff modes make eq. (24)
+            # ill-conditioned (cond ~1e9), and this keeps direct(inverse(x)) == x at rounding level.
+            miss = dtwist - coupling.solve_direct(equation, tau)[: self.dim]
+            tau = tau + np.linalg.lstsq(reduced.J_sys_inv_T, reduced.A @ miss, rcond=None)[0]
             ddqe = reduced.elastic_accelerations(tau, dtwist)
             dnu = np.concatenate((dtwist, ddqe))
         if internal is not None:
