@@ -79,7 +79,8 @@ def grasp_kinematics(
         omega: (3,) angular velocity ω_p of frame p, world axes.
         point: (3,) undeformed position u_i of the grasp point in frame p.
         modes: (6, N) ``Φ(i) = [Φ_d; Φ_r]`` at that point, frame-p axes.
-        qe, dqe: (N,) elastic coordinates and their rates.
+        qe: (N,) elastic coordinates.
+        dqe: (N,) their rates.
         basis: (6, dim) motion basis B.
 
     The point's world position relative to p is ``r = R (u + Φ_d q_e)``; its twist is

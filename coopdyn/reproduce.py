@@ -12,7 +12,10 @@ object by 10 cm along world y in 1 s (quintic rest-to-rest profile), simulated f
 
 The paper validates against ADAMS. Here, at every sample, the model's accelerations and grasp wrenches are compared
 with the independent closed-chain solution of :mod:`coopdyn.validation` (joint-space equations + Lagrange
-multipliers, the beam in its FE nodal coordinates) evaluated at the same state and torques.
+multipliers, no W, L or operational-space terms) evaluated at the same state and torques, in the same elastic
+coordinates. (Against the beam's full FE nodal model the modal model agrees to 1e-6 when every mode is kept — see
+``tests/test_system.py``; with 22 of 60 modes a modal state is not an equilibrium of the full FE model, so a
+sample-by-sample comparison there measures the truncation, not the model.)
 """
 
 from __future__ import annotations
@@ -179,16 +182,16 @@ def _elastic_figure(result: CaseResult, out: Path) -> Path:
 def summary_table(results: list[CaseResult]) -> str:
     """Markdown table of the maximum model-vs-reference differences of every case."""
     lines = [
-        "| case | class | W_s | max abs ΔV̇_p | max rel ΔV̇_p | max rel Δq̈_e | max abs ΔF | max closure |",
-        "|---|---|---|---|---|---|---|---|",
+        "| case | class | W_s | max abs V̇_p | max abs ΔV̇_p | max abs q̈_e | max abs Δq̈_e | max abs ΔF | max closure |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for result in results:
         errors = result.errors()
         report = result.system.classification()
         lines.append(
             f"| {result.name} | {report.kind} | {report.rows}×{report.cols} rank {report.rank} "
-            f"| {errors['max |ΔV̇_p|']:.2e} | {errors['max |ΔV̇_p| / max |V̇_p|']:.2e} "
-            f"| {errors.get('max |Δq̈_e| / max |q̈_e|', float('nan')):.2e} "
+            f"| {np.max(np.abs(result.reference_dtwist)):.3g} | {errors['max |ΔV̇_p|']:.2e} "
+            f"| {errors.get('max |q̈_e|', 0.0):.3g} | {errors.get('max |Δq̈_e|', 0.0):.2e} "
             f"| {errors['max |ΔF| (N, N·m)']:.2e} | {errors['max closure residual']:.2e} |"
         )
     return "\n".join(lines) + "\n"
@@ -204,7 +207,8 @@ def reproduce(out: Path, cases: tuple[str, ...] = ("rigid", "flexible", "articul
         "",
         f"Lift of {LIFT[1]:g} m in {LIFT_TIME:g} s, simulated {RUN_TIME:g} s, sampled every {SAMPLE_TIME:g} s. "
         "Differences are between coopdyn's model (eq. (24)) and the independent closed-chain solution "
-        "(joint-space equations + Lagrange multipliers; nodal FE beam) at the same states and torques.",
+        "(joint-space equations + Lagrange multipliers, no W/L/operational-space terms) at the same states and "
+        "torques, in the same elastic coordinates.",
         "",
         summary_table(results),
         "Figures: " + ", ".join(f"[{p.name}]({p.name})" for r in results for p in r.figures),

@@ -167,10 +167,12 @@ def simulate(
         system: the cooperative system.
         state: initial closed state (e.g. :meth:`CooperativeSystem.initial_state`).
         tau_fn: ``tau_fn(t, state) -> (a,)`` actuated torques.
-        t_final, dt: duration and output step (s).
+        t_final: duration (s).
+        dt: output step (s).
         method: ``"auto"`` (DOP853, or Radau when the fastest mode makes the problem stiff: ω_max · dt > 30), or any
             ``solve_ivp`` method name.
-        rtol, atol: integrator tolerances (``atol`` on positions; velocity tolerances are scaled by each mode's ω).
+        rtol: relative tolerance of the integrator.
+        atol: absolute tolerance on positions (velocity tolerances are scaled by each mode's ω).
         progress: show a tqdm bar (default: only when stderr is a terminal).
     Raises:
         SimulationError: the run diverged, hit a singular or unreachable configuration, or torques were not finite.

@@ -107,7 +107,7 @@ class CooperativeSystem:
 
     Args:
         arms: the arms (:class:`coopdyn.Arm`), each non-redundant for its grasp selection.
-        object: a ``RigidObject``, ``BeamObject`` or ``ArticulatedObject`` (its frame p).
+        object (RigidObject | BeamObject | ArticulatedObject): the object held (its frame p).
         grasps: per arm, the 4×4 pose of its grasp frame in p (undeformed object).
         selections: per arm, ``"weld"``, ``"planar"``, ``"point"`` or a 6 × c_i matrix L_i (world axes).
         gravity: (3,) world gravity.

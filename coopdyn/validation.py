@@ -72,9 +72,10 @@ the operational-space terms and the modal reduction at once.  The reference itse
 Pinocchio's own closed-loop solver (``pin.constraintDynamics``) and against the energy balance in
 ``tests/test_reference.py``.
 
-:func:`reference_solution` applies it to a :class:`coopdyn.CooperativeSystem` state (a beam is then always solved
-in its nodal coordinates, whatever number of modes the system keeps), which is how ``coopdyn reproduce`` plays the
-role of the paper's ADAMS comparison.
+:func:`reference_solution` applies it to a :class:`coopdyn.CooperativeSystem` state, in the system's own elastic
+coordinates (how ``coopdyn reproduce`` plays the role of the paper's ADAMS comparison) or, for a beam, in its FE
+nodal coordinates (``nodal=True``: meaningful when every mode is retained, since a truncated modal state is not an
+equilibrium of the full FE model).
 
 Conventions: SI units; twists ``[v; ω]`` and wrenches ``[f; n]`` in world axes; poses 4×4; accelerations classical.
 """
@@ -621,17 +622,20 @@ def energy_rate(
 # ----------------------------------------------------------------------------------- coopdyn systems
 
 
-def reference_solution(system, state, tau: np.ndarray):
+def reference_solution(system, state, tau: np.ndarray, nodal: bool = False):
     """The reference at a :class:`coopdyn.State` of ``system`` for actuated torques ``tau`` (a,).
 
-    Beams are solved in their FE nodal coordinates (modal state mapped by ``modal_matrix``), other objects in
-    their own coordinates. Returns a :class:`coopdyn.system.Solution` in the system's conventions: ``dtwist``
-    (dim,), ``ddqe`` (N,) projected back on the system's modes, ``wrenches`` (c_i,) per arm, ``ddq`` (nq,).
+    With ``nodal=True`` a beam is solved in its FE nodal coordinates (the modal state mapped by ``modal_matrix``,
+    no modal reduction in the dynamics); by default every object is solved in the system's own elastic
+    coordinates, so that the comparison isolates the W/L/operational-space route. Returns a
+    :class:`coopdyn.system.Solution` in the system's conventions: ``dtwist`` (dim,), ``ddqe`` (N,) in the system's
+    modes, ``wrenches`` (c_i,) per arm, ``ddq`` (nq,).
     """
     from coopdyn.system import Solution
 
     obj = system.object
-    nodal = hasattr(obj, "nodal_mass_points")
+    if nodal and not hasattr(obj, "nodal_mass_points"):
+        raise TypeError(f"nodal=True needs a beam object, got {type(obj).__name__}")
     qe, dqe = state.qe, state.dqe
     if nodal:
         qe, dqe = obj.modal_matrix @ qe, obj.modal_matrix @ dqe

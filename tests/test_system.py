@@ -84,7 +84,7 @@ def test_flexible_model_with_every_mode_matches_nodal_reference(tmp_path):
         state = random_state(system, rng)
         tau = 20.0 * rng.standard_normal(system.n_actuated)
         model = system.direct_solution(state, tau)
-        reference = validation.reference_solution(system, state, tau)
+        reference = validation.reference_solution(system, state, tau, nodal=True)
         assert relative(model.dtwist, reference.dtwist) < 1e-6
         assert relative(model.ddqe, reference.ddqe) < 1e-6
         assert relative(np.concatenate(model.wrenches), np.concatenate(reference.wrenches)) < 1e-6
