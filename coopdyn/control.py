@@ -24,13 +24,14 @@ def static_equilibrium(
     internal: np.ndarray | None = None,
     tol: float = 1e-10,
     max_iter: int = 30,
+    hold_undeformed: bool = True,
 ) -> tuple[State, np.ndarray]:
     """The state at rest at object pose ``pose`` and the torques (a,) that hold it there.
 
     Rigid and articulated objects (rank W_s = dim + N) are held undeformed (q_e = 0) by
-    ``τ = W_s⁺ bias + Λ F_int``. Flexible objects cannot be held undeformed: the beam sags until
-    ``W_s τ = bias(q_e)`` (gravity and ``K q_e``), solved for (τ, q_e) by Newton's method on the elastic
-    coordinates (``∂bias/∂q_e ≈ [0; K]``).
+    ``τ = W_s⁺ bias + Λ F_int`` unless ``hold_undeformed`` is False. Flexible objects cannot be held undeformed:
+    the object sags until ``W_s τ = bias(q_e)`` (gravity and ``K q_e``), solved for the least-norm (τ, q_e) by
+    Newton's method on the elastic coordinates (``∂bias/∂q_e ≈ [0; K]``).
 
     Raises:
         DynamicsError: no equilibrium was found (the residual reached is reported).
@@ -39,7 +40,7 @@ def static_equilibrium(
     equation = system.equation(state)
     rows = system.dim + system.n_modes
     _, rank = coupling.null_space(equation.Ws, RANK_RTOL)
-    if rank == rows:
+    if rank == rows and (hold_undeformed or system.n_modes == 0):
         return state, system.inverse_dynamics(state, np.zeros(system.dim), internal=internal)
     stiffness = np.zeros((rows, system.n_modes))
     stiffness[system.dim :] = system.object.stiffness

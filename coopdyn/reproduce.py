@@ -7,8 +7,8 @@ object by 10 cm along world y in 1 s (quintic rest-to-rest profile), simulated f
   (arm 1's grasp wrench [fx, fy, mz], world axes) — Figs. 4 and 5;
 - flexible: joint-space tracking from the static-equilibrium torques (the 3 actuators cannot control the 22
   elastic coordinates) — Figs. 6 and 7;
-- articulated: computed torque with vibration suppression, q̈_e = −k q_e − d q̇_e imposed through the full-rank
-  W_s — Figs. 8 and 9.
+- articulated: starting from a deflected equilibrium, computed torque with vibration suppression, q̈_e = −k q_e − d q̇_e
+  imposed through the full-rank W_s — Figs. 8 and 9.
 
 The paper validates against ADAMS. Here, at every sample, the model's accelerations and grasp wrenches are compared
 with the independent closed-chain solution of :mod:`coopdyn.validation` (joint-space equations + Lagrange
@@ -38,7 +38,7 @@ CASES_DIR = Path(__file__).resolve().parent.parent / "models" / "cases"
 LIFT = np.array([0.0, 0.1, 0.0])
 LIFT_TIME = 1.0
 RUN_TIME = 1.5
-SAMPLE_TIME = 0.005
+SAMPLE_TIME = 0.002
 INTERNAL_FORCE = np.array([0.0, 100.0, 0.0])
 ACCELERATION_LABELS = ("$\\dot v_x$ (m/s²)", "$\\dot v_y$ (m/s²)", "$\\dot\\omega_z$ (rad/s²)")
 
@@ -56,19 +56,16 @@ class CaseResult:
     figures: list[Path]
 
     def errors(self) -> dict[str, float]:
-        """Maximum absolute and relative differences between the model and the reference along the run."""
+        """Largest magnitudes and model-vs-reference differences along the run (SI units)."""
         traj = self.trajectory
-        scale = np.max(np.abs(self.reference_dtwist)) or 1.0
-        result = {
-            "max |ΔV̇_p|": float(np.max(np.abs(traj.dtwist - self.reference_dtwist))),
-            "max |ΔV̇_p| / max |V̇_p|": float(np.max(np.abs(traj.dtwist - self.reference_dtwist)) / scale),
-            "max |ΔF| (N, N·m)": float(np.max(np.abs(traj.wrenches - self.reference_wrenches))),
-            "max closure residual": float(np.max(traj.closure)),
+        return {
+            "dtwist": float(np.max(np.abs(self.reference_dtwist))),
+            "dtwist_error": float(np.max(np.abs(traj.dtwist - self.reference_dtwist))),
+            "ddqe": float(np.max(np.abs(self.reference_ddqe), initial=0.0)),
+            "ddqe_error": float(np.max(np.abs(traj.ddqe - self.reference_ddqe), initial=0.0)),
+            "wrench_error": float(np.max(np.abs(traj.wrenches - self.reference_wrenches))),
+            "closure": float(np.max(traj.closure)),
         }
-        if traj.ddqe.shape[1]:
-            elastic_scale = np.max(np.abs(self.reference_ddqe)) or 1.0
-            result["max |Δq̈_e| / max |q̈_e|"] = float(np.max(np.abs(traj.ddqe - self.reference_ddqe)) / elastic_scale)
-        return result
 
 
 def run_case(name: str, out: Path, run_time: float = RUN_TIME) -> CaseResult:
@@ -80,7 +77,9 @@ def run_case(name: str, out: Path, run_time: float = RUN_TIME) -> CaseResult:
         state, _ = control.static_equilibrium(system, start)
         tau_fn = control.computed_torque(system, reference, stiffness=100.0, damping=20.0, internal=INTERNAL_FORCE)
     elif name == "articulated":
-        state, _ = control.static_equilibrium(system, start)
+        # Start from a deflected equilibrium (the least-norm torques and joint deflection that balance gravity):
+        # the vibration-suppression law then drives q_e to zero through the full-rank W_s.
+        state, _ = control.static_equilibrium(system, start, hold_undeformed=False)
         tau_fn = control.computed_torque(
             system, reference, stiffness=100.0, damping=20.0, elastic_stiffness=400.0, elastic_damping=40.0
         )
@@ -190,9 +189,8 @@ def summary_table(results: list[CaseResult]) -> str:
         report = result.system.classification()
         lines.append(
             f"| {result.name} | {report.kind} | {report.rows}×{report.cols} rank {report.rank} "
-            f"| {np.max(np.abs(result.reference_dtwist)):.3g} | {errors['max |ΔV̇_p|']:.2e} "
-            f"| {errors.get('max |q̈_e|', 0.0):.3g} | {errors.get('max |Δq̈_e|', 0.0):.2e} "
-            f"| {errors['max |ΔF| (N, N·m)']:.2e} | {errors['max closure residual']:.2e} |"
+            f"| {errors['dtwist']:.3g} | {errors['dtwist_error']:.2e} | {errors['ddqe']:.3g} "
+            f"| {errors['ddqe_error']:.2e} | {errors['wrench_error']:.2e} | {errors['closure']:.2e} |"
         )
     return "\n".join(lines) + "\n"
 
