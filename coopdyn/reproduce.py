@@ -114,68 +114,66 @@ def _figures(result: CaseResult, out: Path) -> list[Path]:
 
 
 _FIGURE_NUMBERS = {"rigid": (4, 5), "flexible": (7, 6), "articulated": (9, 8)}
+_WRENCH_LABELS = ("$f_x$ (N)", "$f_y$ (N)", "$m_z$ (N·m)")
+
+
+def _comparison_figure(
+    path: Path, title: str, t: np.ndarray, model: np.ndarray, reference: np.ndarray, labels, overlay: bool = False
+) -> Path:
+    """Two panels like the paper's figures: the model's signals (top), model − reference (bottom)."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for k, label in enumerate(labels):
+        top.plot(t, model[:, k], label=label)
+        if overlay:
+            top.plot(t, reference[:, k], "--", label=f"{label} reference")
+        bottom.plot(t, model[:, k] - reference[:, k], label=f"Δ {label}")
+    top.set_title(title)
+    bottom.set_title("difference from the independent closed-chain solution")
+    bottom.set_xlabel("t (s)")
+    for axis in (top, bottom):
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, ncol=2 if overlay else 1)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 def _acceleration_figure(result: CaseResult, out: Path) -> Path:
-    traj = result.trajectory
     number = _FIGURE_NUMBERS[result.name][0]
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    for k in range(traj.dtwist.shape[1]):
-        top.plot(traj.t, traj.dtwist[:, k], label=ACCELERATION_LABELS[k])
-        bottom.plot(traj.t, traj.dtwist[:, k] - result.reference_dtwist[:, k], label=ACCELERATION_LABELS[k])
-    top.set_title(f"Fig. {number} ({result.name} object): predicted object acceleration")
-    bottom.set_title("difference from the independent closed-chain solution")
-    bottom.set_xlabel("t (s)")
-    for axis in (top, bottom):
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / f"fig{number}_{result.name}_acceleration.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _comparison_figure(
+        out / f"fig{number}_{result.name}_acceleration.png",
+        f"Fig. {number} ({result.name} object): predicted object acceleration",
+        result.trajectory.t,
+        result.trajectory.dtwist,
+        result.reference_dtwist,
+        ACCELERATION_LABELS,
+    )
 
 
 def _wrench_figure(result: CaseResult, out: Path) -> Path:
-    traj = result.trajectory
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    labels = ("$f_x$ (N)", "$f_y$ (N)", "$m_z$ (N·m)")
-    for k in range(3):
-        top.plot(traj.t, traj.wrenches[:, k], label=f"arm 1 {labels[k]}")
-        bottom.plot(traj.t, traj.wrenches[:, k] - result.reference_wrenches[:, k], label=labels[k])
-    top.set_title(f"Fig. 5 (rigid object): arm 1 grasp wrench with F_int = {INTERNAL_FORCE.tolist()}")
-    bottom.set_title("difference from the independent closed-chain solution")
-    bottom.set_xlabel("t (s)")
-    for axis in (top, bottom):
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / "fig5_rigid_internal_force.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _comparison_figure(
+        out / "fig5_rigid_internal_force.png",
+        f"Fig. 5 (rigid object): arm 1 grasp wrench with F_int = {INTERNAL_FORCE.tolist()}",
+        result.trajectory.t,
+        result.trajectory.wrenches[:, :3],
+        result.reference_wrenches[:, :3],
+        [f"arm 1 {label}" for label in _WRENCH_LABELS],
+    )
 
 
 def _elastic_figure(result: CaseResult, out: Path) -> Path:
-    traj = result.trajectory
     number = _FIGURE_NUMBERS[result.name][1]
     largest = np.argsort(-np.max(np.abs(result.reference_ddqe), axis=0))[:3]
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    for k in largest:
-        top.plot(traj.t, traj.ddqe[:, k], label=f"model $\\ddot q_{{e{k + 1}}}$")
-        top.plot(traj.t, result.reference_ddqe[:, k], "--", label=f"reference $\\ddot q_{{e{k + 1}}}$")
-        bottom.plot(traj.t, traj.ddqe[:, k] - result.reference_ddqe[:, k], label=f"$\\Delta\\ddot q_{{e{k + 1}}}$")
-    top.set_title(f"Fig. {number} ({result.name} object): elastic accelerations of the largest coordinates")
-    bottom.set_title("difference from the independent closed-chain solution")
-    bottom.set_xlabel("t (s)")
-    for axis in (top, bottom):
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    path = out / f"fig{number}_{result.name}_elastic.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _comparison_figure(
+        out / f"fig{number}_{result.name}_elastic.png",
+        f"Fig. {number} ({result.name} object): elastic accelerations of the largest coordinates",
+        result.trajectory.t,
+        result.trajectory.ddqe[:, largest],
+        result.reference_ddqe[:, largest],
+        [f"$\\ddot q_{{e{k + 1}}}$" for k in largest],
+        overlay=True,
+    )
 
 
 def summary_table(results: list[CaseResult]) -> str:

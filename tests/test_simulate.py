@@ -15,16 +15,6 @@ ROOT = Path(__file__).resolve().parent.parent
 CASES = ROOT / "models" / "cases"
 
 
-def load_variant(tmp_path: Path, case: str, replacements: dict[str, str]) -> coopdyn.CooperativeSystem:
-    text = (CASES / f"{case}.toml").read_text().replace('"../planar_3r/', f'"{ROOT / "models" / "planar_3r"}/')
-    for old, new in replacements.items():
-        assert old in text, old
-        text = text.replace(old, new)
-    path = tmp_path / f"{case}.toml"
-    path.write_text(text)
-    return load(path)
-
-
 UNDAMPED = {
     "rigid": {},
     "articulated": {"damping = [5.0, 5.0, 0.02]": "damping = [0.0, 0.0, 0.0]"},
@@ -44,9 +34,9 @@ def zero_torque(system):
 
 
 @pytest.mark.parametrize("case", ["rigid", "articulated", "flexible"])
-def test_energy_is_conserved_without_torque_or_damping(tmp_path, case):
+def test_energy_is_conserved_without_torque_or_damping(case_variant, case):
     """τ = 0, no damping, gravity on: over 1 s the system falls and the total energy stays constant."""
-    system = load_variant(tmp_path, case, UNDAMPED[case])
+    system = case_variant(case, UNDAMPED[case])
     trajectory = coopdyn.simulate(system, system.initial_state(), zero_torque(system), 1.0, 0.01, method="DOP853")
     exchanged = kinetic_energies(system, trajectory).max()
     assert exchanged > 0.1  # the run does move: energy flows from potential to kinetic

@@ -19,18 +19,6 @@ ROOT = Path(__file__).resolve().parent.parent
 CASES = ROOT / "models" / "cases"
 
 
-def load_variant(tmp_path: Path, case: str, replacements: dict[str, str]) -> coopdyn.CooperativeSystem:
-    """Load a case file with textual replacements (URDF paths made absolute)."""
-    text = (CASES / f"{case}.toml").read_text()
-    text = text.replace('"../planar_3r/', f'"{ROOT / "models" / "planar_3r"}/')
-    for old, new in replacements.items():
-        assert old in text, old
-        text = text.replace(old, new)
-    path = tmp_path / f"{case}.toml"
-    path.write_text(text)
-    return load(path)
-
-
 @pytest.fixture(scope="module")
 def systems():
     return {name: load(CASES / f"{name}.toml") for name in ("rigid", "flexible", "articulated")}
@@ -76,9 +64,9 @@ def test_direct_model_matches_closed_chain_reference(systems, case):
     assert worst < 1e-9, worst
 
 
-def test_flexible_model_with_every_mode_matches_nodal_reference(tmp_path):
+def test_flexible_model_with_every_mode_matches_nodal_reference(case_variant):
     # 10 planar elements: 30 elastic modes up to ~60 kHz; the nodal reference has no modal reduction at all.
-    system = load_variant(tmp_path, "flexible", {"n_elements = 20": "n_elements = 10", "n_modes = 22": "n_modes = 30"})
+    system = case_variant("flexible", {"n_elements = 20": "n_elements = 10", "n_modes = 22": "n_modes = 30"})
     rng = np.random.default_rng(2)
     for _ in range(3):
         state = random_state(system, rng)
