@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import pathlib
 from collections.abc import Iterable, Sequence
 
@@ -63,6 +64,7 @@ _ONE_DOF_JOINTS = {
 }
 _ORTHONORMAL_TOL = 1e-9  # on LᵀL − I and on RᵀR − I
 _SELECTION_KINDS = ("weld", "planar", "point", "hinge")
+_BACKTRACKING = tuple(0.5**k for k in range(30))  # line-search step fractions of the inverse kinematics
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -110,15 +112,15 @@ class OperationalTerms:
     drift_L: np.ndarray
 
 
-def _frozen(x: np.ndarray) -> np.ndarray:
-    x = np.array(x, dtype=float)  # own copy: never a view of pin.Data
-    x.flags.writeable = False
-    return x
-
-
 def _read_only(*arrays: np.ndarray) -> None:
     for x in arrays:
         x.flags.writeable = False
+
+
+def _pose_error(pose: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World pose error ``[p* − p; log3(R* Rᵀ)]`` (6,) of ``pose`` (4, 4) from ``target`` (4, 4), and ``R* Rᵀ``."""
+    R_err = target[:3, :3] @ pose[:3, :3].T
+    return np.concatenate((target[:3, 3] - pose[:3, 3], pin.log3(R_err))), R_err
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -240,8 +242,20 @@ def operational_terms(
         ConfigError: invalid selection or actuated indices.
     """
     L = _as_selection(selection)
+    act = _check_actuated(actuated, terms.A.shape[0], arm_name)
+    return _operational_terms(terms, L, act, arm_name, max_condition)
+
+
+def _operational_terms(
+    terms: ArmTerms, L: np.ndarray, act: np.ndarray, arm_name: str, max_condition: float = 1e9
+) -> OperationalTerms:
+    """:func:`operational_terms` for an already validated ``L`` ``(6, c)`` and ``act`` ``(a,)`` (the hot path).
+
+    Square ``J_L``: one LU inverse, and the conditioning is bounded by the Frobenius norms,
+    ``κ₂(J_L) <= ‖J_L‖_F ‖J_L⁻¹‖_F``; only when that bound exceeds ``max_condition`` (or the LU fails) is the exact
+    2-norm condition number computed by SVD, so the decision is the exact ``κ₂ <= max_condition`` either way.
+    """
     m = terms.A.shape[0]
-    act = _check_actuated(actuated, m, arm_name)
     J_L = L.T @ terms.J  # (c, m)
     drift_L = L.T @ terms.drift  # J̇_L q̇, (c,)
     c_dim = J_L.shape[0]
@@ -251,18 +265,20 @@ def operational_terms(
             f"joints, so J_L = LᵀJ ({c_dim}x{m}) cannot be inverted (over-constrained grasp); use a selection "
             f"with at most {m} columns"
         )
-    sv = np.linalg.svd(J_L, compute_uv=False)
-    cond = sv[0] / sv[-1] if sv[-1] > 0.0 else np.inf
-    if not cond <= max_condition:
-        raise KinematicsError(
-            f"arm {arm_name!r}: J_L = LᵀJ ({c_dim}x{m}) is singular at this configuration: condition number "
-            f"{cond:.3e} > {max_condition:.1e} (smallest singular value {sv[-1]:.3e})"
-        )
     if c_dim == m:
         # eq. (11): A_x = J⁻ᵀ A J⁻¹.
-        J_inv_T = np.linalg.solve(J_L.T, np.eye(m))
+        try:
+            J_inv_T = np.linalg.inv(J_L.T)
+            bound = math.sqrt(np.vdot(J_L, J_L) * np.vdot(J_inv_T, J_inv_T))  # >= κ₂(J_L)
+        except np.linalg.LinAlgError:
+            J_inv_T, bound = None, math.inf
+        if not bound <= max_condition:
+            _check_conditioning(J_L, arm_name, max_condition)
+            if J_inv_T is None:  # pragma: no cover - an exactly singular LU has an infinite condition number
+                raise KinematicsError(f"arm {arm_name!r}: J_L = LᵀJ ({c_dim}x{m}) is singular at this configuration")
         A_x = J_inv_T @ terms.A @ J_inv_T.T
     else:
+        _check_conditioning(J_L, arm_name, max_condition)
         # Dynamically consistent: A_x = (J A⁻¹ Jᵀ)⁻¹, J̄ᵀ = A_x J A⁻¹.
         try:
             A_inv_Jt = np.linalg.solve(terms.A, J_L.T)  # A⁻¹ J_Lᵀ, (m, c)
@@ -275,14 +291,21 @@ def operational_terms(
         J_inv_T = A_x @ A_inv_Jt.T
     A_x = 0.5 * (A_x + A_x.T)
     c_x = J_inv_T @ terms.c - A_x @ drift_L  # eq. (11)
-    return OperationalTerms(
-        A_x=_frozen(A_x),
-        c_x=_frozen(c_x),
-        J_inv_T=_frozen(J_inv_T),
-        J_a_inv_T=_frozen(J_inv_T[:, act]),  # eq. (13): actuated columns
-        J_L=_frozen(J_L),
-        drift_L=_frozen(drift_L),
-    )
+    J_a_inv_T = J_inv_T[:, act]  # eq. (13): actuated columns
+    _read_only(A_x, c_x, J_inv_T, J_a_inv_T, J_L, drift_L)  # all fresh arrays
+    return OperationalTerms(A_x=A_x, c_x=c_x, J_inv_T=J_inv_T, J_a_inv_T=J_a_inv_T, J_L=J_L, drift_L=drift_L)
+
+
+def _check_conditioning(J_L: np.ndarray, arm_name: str, max_condition: float) -> None:
+    """Raise :class:`KinematicsError` when the 2-norm condition number of ``J_L`` ``(c, m)`` exceeds the limit."""
+    sv = np.linalg.svd(J_L, compute_uv=False)
+    cond = sv[0] / sv[-1] if sv[-1] > 0.0 else np.inf
+    if not cond <= max_condition:
+        c_dim, m = J_L.shape
+        raise KinematicsError(
+            f"arm {arm_name!r}: J_L = LᵀJ ({c_dim}x{m}) is singular at this configuration: condition number "
+            f"{cond:.3e} > {max_condition:.1e} (smallest singular value {sv[-1]:.3e})"
+        )
 
 
 def _check_actuated(actuated: Iterable[int], m: int, arm_name: str) -> np.ndarray:
@@ -484,7 +507,8 @@ class Arm:
         self.joint_names: list[str] = [model.names[j] for j in range(1, model.njoints)]
         self.ee_frame_id: int = model.getFrameId(ee_frame)
         self._zero = np.zeros(model.nv)
-        self._lower = np.tril_indices(model.nv, -1)
+        self._eye = np.eye(model.nv)
+        self._lower = np.tri(model.nv, k=-1, dtype=bool)  # strictly lower triangle
 
         passive_names = [passive] if isinstance(passive, str) else list(passive)
         is_passive = np.zeros(self.nv, dtype=bool)
@@ -590,8 +614,16 @@ class Arm:
         Raises:
             StateError: q or dq of the wrong shape or not finite (names the arm, the argument and the joints).
         """
-        q = self._vector(q, "q")
-        dq = self._vector(dq, "dq")
+        return self._terms(self._vector(q, "q"), self._vector(dq, "dq"))
+
+    def _terms(self, q: np.ndarray, dq: np.ndarray) -> ArmTerms:
+        """:meth:`terms` for already checked float ``(nv,)`` vectors (the hot path).
+
+        The Pinocchio calls are the ones the model needs and nothing else: ``forwardKinematics`` at q̈ = 0 (for the
+        drift), ``computeJointJacobians``, ``crba``, ``nonLinearEffects``. (``computeAllTerms`` would save about
+        1 µs but rounds A and c differently in the last bit, which the stiff eq. (24) amplifies by its condition
+        number, ~1e9 for the paper's beam.)
+        """
         model, data, f = self.model, self.data, self.ee_frame_id
         # J̇ q̇: classical acceleration of the grasp-frame origin at q̈ = 0 (eq. (10)).
         pin.forwardKinematics(model, data, q, dq, self._zero)
@@ -600,9 +632,9 @@ class Arm:
         drift = self._R6 @ pin.getFrameClassicalAcceleration(model, data, f, _LWA).vector
         pin.computeJointJacobians(model, data, q)
         J = self._R6 @ pin.getFrameJacobian(model, data, f, _LWA)
-        A = np.array(pin.crba(model, data, q))
-        A[self._lower] = A.T[self._lower]  # CRBA fills the upper triangle
-        c = np.array(pin.nonLinearEffects(model, data, q, dq))
+        A = pin.crba(model, data, q).copy()
+        np.copyto(A, A.T, where=self._lower)  # CRBA fills the upper triangle
+        c = pin.nonLinearEffects(model, data, q, dq).copy()
         _read_only(A, c, J, drift, pose)  # all fresh arrays, none a view of pin.Data
         return ArmTerms(A=A, c=c, J=J, drift=drift, pose=pose)
 
@@ -612,24 +644,24 @@ class Arm:
 
     # ---- inverse kinematics ----------------------------------------------------------------------------------
 
-    def _error_and_jacobian(self, q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World pose error ``e = [p* − p; log3(R* Rᵀ)]`` (6,) and ``E`` (6, nv) with ``de/dq = −E``."""
+    def _error_and_jacobian(self, q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World pose error ``e`` (6,) (:func:`_pose_error`), ``E`` (6, nv) with ``de/dq = −E``, and the
+        grasp-frame Jacobian ``J`` (6, nv), world axes, at ``q``."""
         model, data, f = self.model, self.data, self.ee_frame_id
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacement(model, data, f)
         J = self._world(pin.getFrameJacobian(model, data, f, _LWA))
         pose = self._base @ data.oMf[f].homogeneous
-        R_err = target[:3, :3] @ pose[:3, :3].T
-        e = np.concatenate((target[:3, 3] - pose[:3, 3], pin.log3(R_err)))
+        e, R_err = _pose_error(pose, target)
         # d/dt R_err = R_err (−ω)^, so d log3(R_err) = −Jlog3(R_err) ω.
         E = np.vstack((J[:3], pin.Jlog3(R_err) @ J[3:]))
-        return e, E
+        return e, E, J
 
     def pose_error(self, q: np.ndarray, target: np.ndarray, selection: str | np.ndarray) -> np.ndarray:
         """Selected pose error ``Lᵀ [p* − p; log3(R* Rᵀ)]`` ``(c,)``, world axes, for a world ``target`` (4, 4)."""
-        q = self._vector(q, "q")
+        pose = self.forward_kinematics(q)
         target = _check_pose(target, f"arm {self.name!r}: target pose", StateError)
-        return _as_selection(selection).T @ self._error_and_jacobian(q, target)[0]
+        return _as_selection(selection).T @ _pose_error(pose, target)[0]
 
     def inverse_kinematics(
         self,
@@ -658,26 +690,32 @@ class Arm:
         """
         q = self._vector(q_guess, "q_guess")
         target = _check_pose(target, f"arm {self.name!r}: target pose", StateError)
-        L = _as_selection(selection)
-        e, E = self._error_and_jacobian(q, target)
+        return self._inverse_kinematics(target, q, _as_selection(selection), tol, max_iter)[0]
+
+    def _inverse_kinematics(
+        self, target: np.ndarray, q: np.ndarray, L: np.ndarray, tol: float = 1e-12, max_iter: int = 100
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`inverse_kinematics` for checked inputs; returns ``q`` (nv,) and the grasp Jacobian ``J`` (6, nv)
+        (world axes) at it, which closing the loops needs next."""
+        e, E, J = self._error_and_jacobian(q, target)
         r = np.linalg.norm(L.T @ e)
         iterations = 0
         while r > tol and iterations < max_iter:
             iterations += 1
             e_L, E_L = L.T @ e, L.T @ E
-            H = E_L.T @ E_L + 1e-3 * r * np.eye(self.nv)  # (Eᵀ E + λ² I) dq = Eᵀ e, λ² = 1e-3 |e_L|
+            H = E_L.T @ E_L + 1e-3 * r * self._eye  # (Eᵀ E + λ² I) dq = Eᵀ e, λ² = 1e-3 |e_L|
             step = np.linalg.solve(H, E_L.T @ e_L)
-            for alpha in 0.5 ** np.arange(30):  # backtracking: accept the first step that lowers |e_L|
+            for alpha in _BACKTRACKING:  # accept the first step that lowers |e_L|
                 q_new = pin.integrate(self.model, q, alpha * step)
-                e_new, E_new = self._error_and_jacobian(q_new, target)
+                e_new, E_new, J_new = self._error_and_jacobian(q_new, target)
                 r_new = np.linalg.norm(L.T @ e_new)
                 if r_new < r:
                     break
             else:
                 break  # no descent: a (local) minimum of |e_L| above tol
-            q, e, E, r = q_new, e_new, E_new, r_new
+            q, e, E, J, r = q_new, e_new, E_new, J_new, r_new
         if r <= tol:
-            return q
+            return q, J
         raise KinematicsError(
             f"arm {self.name!r}: inverse kinematics failed after {iterations} iterations: residual "
             f"|Lᵀ e| = {r:.3e} > tol = {tol:.1e} "

@@ -21,13 +21,15 @@ eqs. (27)–(31)            :func:`reduced_rigid_model`
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
 from coopdyn.errors import DynamicsError
+
+_POTRF, _POTRS = scipy.linalg.lapack.get_lapack_funcs(("potrf", "potrs"), (np.empty((1, 1)),))
 
 _PLANAR_AXES = (0, 1, 5)
 
@@ -88,7 +90,7 @@ def grasp_kinematics(
     ``h = [ω × (ω × r) + 2 ω × (R Φ_d q̇_e); ω × (R Φ_r q̇_e)]`` — the centripetal term, the Coriolis term of the
     elastic velocity (one ω × from ṙ, one from the rotating Φ_d), and the rotation of Φ_r with the object.
     """
-    n_modes = modes.shape[1]
+    dim, n_modes = basis.shape[1], modes.shape[1]
     world_modes = np.empty((6, n_modes))
     world_modes[:3] = rotation @ modes[:3]
     world_modes[3:] = rotation @ modes[3:]
@@ -98,7 +100,11 @@ def grasp_kinematics(
     drift = np.empty(6)
     drift[:3] = omega_hat @ (omega_hat @ lever + 2.0 * elastic_velocity[:3])
     drift[3:] = omega_hat @ elastic_velocity[3:]
-    grasp_map = np.hstack((screw_transform(lever) @ basis, world_modes))
+    grasp_map = np.empty((6, dim + n_modes))
+    # ⁱS_p B = [[B_v − r̂ B_ω], [B_ω]] (screw_transform(lever) @ basis without forming the 6 × 6 transform).
+    grasp_map[:3, :dim] = basis[:3] - pin.skew(lever) @ basis[3:]
+    grasp_map[3:, :dim] = basis[3:]
+    grasp_map[:, dim:] = world_modes
     return GraspKinematics(lever=lever, grasp_map=grasp_map, drift=drift)
 
 
@@ -116,6 +122,8 @@ class SystemEquation:
         operational_biases: per grasp, ``c_xi`` (c_i,).
         selected_drifts: per grasp, ``L_iᵀ h_i`` (c_i,).
         dim: rigid-body dimension of the object's motion.
+        grasp_jacobians: per grasp, the arm's ``J_Li = L_iᵀ J_i`` (c_i, m_i), world axes.
+        joint_drifts: per grasp, the arm's ``L_iᵀ J̇_i q̇_i`` (c_i,), world axes.
     """
 
     mass: np.ndarray
@@ -127,6 +135,8 @@ class SystemEquation:
     operational_biases: tuple[np.ndarray, ...]
     selected_drifts: tuple[np.ndarray, ...]
     dim: int
+    grasp_jacobians: tuple[np.ndarray, ...] = ()
+    joint_drifts: tuple[np.ndarray, ...] = ()
 
 
 def system_equation(
@@ -179,6 +189,8 @@ def system_equation(
         operational_biases=tuple(biases),
         selected_drifts=tuple(drifts),
         dim=dim,
+        grasp_jacobians=tuple(terms.J_L for terms in operational),
+        joint_drifts=tuple(terms.drift_L for terms in operational),
     )
 
 
@@ -188,16 +200,32 @@ def solve_direct(equation: SystemEquation, tau: np.ndarray) -> np.ndarray:
 
 
 def _spd_solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    # Jacobi scaling keeps the mixed-unit (m, rad, modal) system well-equilibrated before the Cholesky.
+    """``matrix⁻¹ rhs`` for a symmetric positive definite ``matrix`` (n, n); ``rhs`` (n,) or (n, k)."""
+    return _spd_factor(matrix).solve(rhs)
+
+
+@dataclass(frozen=True)
+class _SPDFactor:
+    """Cholesky factor (LAPACK ``potrf``, upper) of ``D A D`` with the Jacobi scaling ``D = diag(|A_ii|^-1/2)``."""
+
+    factor: np.ndarray
+    scale: np.ndarray
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """``A⁻¹ rhs`` (n,) or (n, k) (``potrs`` on the scaled system)."""
+        weights = self.scale if rhs.ndim == 1 else self.scale[:, None]
+        solution, _ = _POTRS(self.factor, weights * rhs, lower=False)
+        return weights * solution
+
+
+def _spd_factor(matrix: np.ndarray) -> _SPDFactor:
+    # Jacobi scaling keeps the mixed-unit (m, rad, modal) system well-equilibrated before the Cholesky. LAPACK is
+    # called directly: scipy.linalg.cho_factor / cho_solve are these same two calls behind ~10 µs of checks.
     scale = 1.0 / np.sqrt(np.abs(np.diag(matrix)))
-    try:
-        factor = scipy.linalg.cho_factor(matrix * scale[:, None] * scale[None, :], check_finite=False)
-    except np.linalg.LinAlgError as error:
-        raise DynamicsError(
-            "the total inertia of eq. (24) is not positive definite (a singular configuration?)"
-        ) from error
-    weights = scale if rhs.ndim == 1 else scale[:, None]
-    return weights * scipy.linalg.cho_solve(factor, weights * rhs, check_finite=False)
+    factor, info = _POTRF(matrix * scale[:, None] * scale[None, :], lower=False, clean=False)
+    if info != 0:
+        raise DynamicsError("the total inertia of eq. (24) is not positive definite (a singular configuration?)")
+    return _SPDFactor(factor, scale)
 
 
 @dataclass(frozen=True)
@@ -221,11 +249,13 @@ class ReducedRigidModel:
     coupling: np.ndarray
     Je_inv_T: np.ndarray
     elastic_bias: np.ndarray
+    _elastic_factor: _SPDFactor | None = field(default=None, repr=False, compare=False)
 
     def elastic_accelerations(self, tau: np.ndarray, dtwist: np.ndarray) -> np.ndarray:
         """Eq. (27): q̈_e (N,) for torques ``tau`` (a,) and object acceleration ``dtwist`` (dim,)."""
         rhs = self.Je_inv_T @ tau - self.coupling @ dtwist - self.elastic_bias
-        return _spd_solve(self.elastic_inertia, rhs)
+        factor = self._elastic_factor if self._elastic_factor is not None else _spd_factor(self.elastic_inertia)
+        return factor.solve(rhs)
 
 
 def reduced_rigid_model(equation: SystemEquation) -> ReducedRigidModel:
@@ -235,7 +265,8 @@ def reduced_rigid_model(equation: SystemEquation) -> ReducedRigidModel:
     rigid_inertia, rigid_elastic = mass[:dim, :dim], mass[:dim, dim:]
     elastic_inertia = mass[dim:, dim:]
     # A_ee^{-1} applied to [coupling | J_e^{-T} | c_e] at once.
-    solved = _spd_solve(elastic_inertia, np.column_stack((mass[dim:, :dim], ws[dim:], bias[dim:])))
+    factor = _spd_factor(elastic_inertia)
+    solved = factor.solve(np.column_stack((mass[dim:, :dim], ws[dim:], bias[dim:])))
     a = ws.shape[1]
     to_rigid, to_tau, to_bias = solved[:, :dim], solved[:, dim : dim + a], solved[:, dim + a]
     return ReducedRigidModel(
@@ -246,6 +277,7 @@ def reduced_rigid_model(equation: SystemEquation) -> ReducedRigidModel:
         coupling=mass[dim:, :dim],
         Je_inv_T=ws[dim:],
         elastic_bias=bias[dim:],
+        _elastic_factor=factor,
     )
 
 

@@ -17,6 +17,7 @@ from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 import scipy.linalg
 import trimesh
 
@@ -38,9 +39,13 @@ _EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
 _EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
 
 
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
+
+
 def skew(a: np.ndarray) -> np.ndarray:
-    """Cross-product matrix (3, 3) of a (3,) vector: ``skew(a) @ b == a × b``."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    """Cross-product matrix (3, 3) of a (3,) vector: ``skew(a) @ b == a × b`` (``pin.skew``, 0.2 µs)."""
+    return pin.skew(np.asarray(a, dtype=float))
 
 
 # ------------------------------------------------------------------------------------------------ mass points
@@ -124,6 +129,13 @@ class FloatingFrameInvariants:
         n = self.S1.shape[1]
         return self.P1.reshape(9, n), np.ascontiguousarray(self.P2.transpose(0, 1, 3, 2)).reshape(9 * n, n)
 
+    @cached_property
+    def mass_block(self) -> np.ndarray:
+        """``m I₃`` (3, 3), the translational block of eq. (8)'s inertia (read-only)."""
+        block = self.m * np.eye(3)
+        block.setflags(write=False)
+        return block
+
 
 _EPS9 = _EPS.reshape(3, 9)
 
@@ -169,13 +181,14 @@ def floating_frame_dynamics(
     s = inv.s0 + inv.S1 @ qe  # Σ m ρ, ρ = u + Φ_d q_e
     F = P1f + (P2f @ qe).reshape(9, N)  # F[(b, c), l] = Σ m ρ_b Φ_d[c, l]
     theta = inv.P0 + (P1f @ qe).reshape(3, 3).T + (F @ qe).reshape(3, 3)  # Σ m ρ ρᵀ
-    i_body = np.trace(theta) * np.eye(3) - theta + inv.J0  # I_0p in body axes
+    trace = theta[0, 0] + theta[1, 1] + theta[2, 2]  # np.trace's order, without its ~1 µs overhead
+    i_body = trace * _EYE3 - theta + inv.J0  # I_0p in body axes
     m_we_body = _EPS9 @ F + inv.H1  # Σ m ρ̂ Φ_d + Σ J Φ_r
 
     M = np.empty((6 + N, 6 + N))
-    M[:3, :3] = inv.m * np.eye(3)
+    M[:3, :3] = inv.mass_block
     rs = R @ s
-    M[3:6, :3] = skew(rs)
+    M[3:6, :3] = pin.skew(rs)
     M[:3, 3:6] = -M[3:6, :3]  # M Ŝ_rᵀ
     M[:3, 6:] = R @ inv.S1  # M S_de
     M[3:6, 3:6] = R @ i_body @ R.T  # I_0p
@@ -185,10 +198,10 @@ def floating_frame_dynamics(
     M[6:, 6:] = inv.Mee  # m_ee
 
     # velocity terms [f_c; n_c; Q_c] in body axes, then rotated to world
-    w_hat = skew(wb)
+    w_hat = pin.skew(wb)
     f_b = w_hat @ (w_hat @ s) + 2.0 * (w_hat @ (inv.S1 @ dqe))
     G = (F @ dqe).reshape(3, 3).T  # Σ m (Φ_d q̇_e) ρᵀ
-    n_b = _cross(wb, i_body @ wb + inv.H1 @ dqe) + 2.0 * (wb * np.trace(G) - G @ wb)
+    n_b = _cross(wb, i_body @ wb + inv.H1 @ dqe) + 2.0 * (wb * (G[0, 0] + G[1, 1] + G[2, 2]) - G @ wb)
     X = (P2f @ dqe).reshape(9, N)  # X[(b, a), l] = Σ m Φ_d[a, l] (Φ_d q̇_e)_b
     q_c = (w_hat @ w_hat).T.reshape(9) @ F + 2.0 * (w_hat.T.reshape(9) @ X)
     c = np.empty(6 + N)

@@ -2,8 +2,11 @@
 
 The integrated state is the object's — its pose, twist, elastic coordinates and their rates; the arms follow by
 closing the loops at every evaluation (:meth:`CooperativeSystem.state_from_object`), so the closure residual stays
-at the inverse-kinematics tolerance for the whole run (projection, not stabilisation). Pose coordinates: planar
-``(x, y, θ)``; spatial position plus a unit quaternion ``(x, y, z, w)`` renormalised at every read.
+at the inverse-kinematics tolerance for the whole run (projection, not stabilisation). Each evaluation closes the
+loops and builds eq. (24) in one pass (``CooperativeSystem._closed_equation``), with the inverse kinematics seeded
+by the last closed state advanced by its joint velocities (``q + q̇ Δt``: one or two Newton steps). Pose
+coordinates: planar ``(x, y, θ)``; spatial position plus a unit quaternion ``(x, y, z, w)`` renormalised at every
+read.
 
 Stiff objects (beams with kHz modes) are integrated with Radau, given an analytic approximation of the stiff part of
 the Jacobian: the elastic forces ``K q_e + D q̇_e`` through the system inertia of eq. (24). Finite differences of the
@@ -103,6 +106,11 @@ class _ObjectCoordinates:
         self.n_pose = 3 if self.planar else 7
         self.dim, self.n_modes = system.dim, system.n_modes
         self.q_guess: np.ndarray | None = None
+        # The last closed state (time, q, dq) predicts the next IK seed, q + q̇ Δt (revolute/prismatic joints only),
+        # so that inverse kinematics converges in one or two Newton steps; and the last (y, equation) serves the
+        # stiff Jacobian, which the integrators ask for at the point whose right-hand side they just evaluated.
+        self._last: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._last_equation: tuple[np.ndarray, coupling.SystemEquation] | None = None
 
     def pack(self, state: State) -> np.ndarray:
         pose = state.pose
@@ -132,6 +140,29 @@ class _ObjectCoordinates:
         state = self.system.state_from_object(self.pose(coordinates), twist, qe, dqe, q_guess=self.q_guess)
         self.q_guess = state.q
         return state
+
+    def closed(self, t: float, y: np.ndarray) -> tuple[State, coupling.SystemEquation]:
+        """The closed state at ``y`` (time ``t``) and eq. (24) there, in one pass (the right-hand side's work)."""
+        if not np.isfinite(y).all():
+            raise SimulationError(f"the run diverged at t = {t:.6g} s (non-finite state)")
+        coordinates, twist, qe, dqe = self.split(y)
+        if self._last is None:
+            seed = self.q_guess
+        else:
+            t_last, q_last, dq_last = self._last
+            seed = q_last + dq_last * (t - t_last)
+        state, equation = self.system._closed_equation(
+            self.pose(coordinates), twist.copy(), qe.copy(), dqe.copy(), seed
+        )
+        self._last = (t, state.q, state.dq)
+        self._last_equation = (y.copy(), equation)
+        return state, equation
+
+    def equation_at(self, t: float, y: np.ndarray) -> coupling.SystemEquation:
+        """Eq. (24) at ``y``: the one the last right-hand side built when it was at this ``y``."""
+        if self._last_equation is not None and np.array_equal(self._last_equation[0], y):
+            return self._last_equation[1]
+        return self.closed(t, y)[1]
 
     def pose_rate(self, coordinates: np.ndarray, twist: np.ndarray) -> np.ndarray:
         if self.planar:
@@ -198,8 +229,8 @@ def simulate(
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         try:
-            current = coordinates.state(y)
-            dnu = coupling.solve_direct(system.equation(current, check=False), torques(t, current))
+            current, equation = coordinates.closed(t, y)
+            dnu = coupling.solve_direct(equation, torques(t, current))
         except SimulationError:
             raise
         except CoopdynError as error:
@@ -215,7 +246,7 @@ def simulate(
 
     options = {}
     if method in ("Radau", "BDF", "LSODA"):
-        options["jac"] = lambda t, y: _stiff_jacobian(system, coordinates, y)
+        options["jac"] = lambda t, y: _stiff_jacobian(system, coordinates, t, y)
     tolerance = np.full(y0.shape, atol)
     if system.n_modes:
         # q̇_e ≈ ω q_e: scale the velocity tolerances so that every mode is resolved to the same relative accuracy.
@@ -235,9 +266,10 @@ def simulate(
 
 def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
     rows = []
+    coordinates._last = None  # the samples start again from t = 0: seed from the initial state, then predict
     for t, y in zip(times, ys, strict=True):
-        state = coordinates.state(y)
-        solution = system.direct_solution(state, torques(t, state))
+        state, equation = coordinates.closed(t, y)  # one pass, as the right-hand side
+        solution = system._direct_solution(state, equation, torques(t, state))
         power = solution.tau @ state.dq[system.actuated_dofs]
         rows.append((state, solution, system.closure_residual(state), system.energy(state)["total"], power))
     states = [row[0] for row in rows]
@@ -266,7 +298,7 @@ def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
     )
 
 
-def _stiff_jacobian(system: CooperativeSystem, coordinates: _ObjectCoordinates, y: np.ndarray) -> np.ndarray:
+def _stiff_jacobian(system: CooperativeSystem, coordinates: _ObjectCoordinates, t: float, y: np.ndarray) -> np.ndarray:
     """Approximate ∂ẏ/∂y: kinematic identities plus the elastic forces through the inertia of eq. (24)."""
     n_pose, dim, n_modes = coordinates.n_pose, system.dim, system.n_modes
     size = y.size
@@ -280,7 +312,7 @@ def _stiff_jacobian(system: CooperativeSystem, coordinates: _ObjectCoordinates, 
         jacobian[:3, n_pose : n_pose + 3] = np.eye(3)
     jacobian[qe_rows, dqe_rows] = np.eye(n_modes)
     if n_modes:
-        equation = system.equation(coordinates.state(y), check=False)
+        equation = coordinates.equation_at(t, y)
         inverse_mass = np.linalg.inv(equation.mass)
         elastic_columns = inverse_mass[:, dim:]
         accelerations = np.r_[twist_rows, dqe_rows]

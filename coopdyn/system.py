@@ -12,6 +12,7 @@ Frames and shapes: twists ``[v_p; ω_p]`` of p's origin in world axes, projected
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from coopdyn import coupling
-from coopdyn.arm import Arm, operational_terms, selection_matrix
+from coopdyn.arm import Arm, _operational_terms, _pose_error, selection_matrix
 from coopdyn.errors import DynamicsError, KinematicsError, ModelError, StateError
 
 #: Relative singular-value tolerance for the rank of W_s (classification, null spaces).
@@ -147,7 +148,10 @@ class CooperativeSystem:
         for arm in self.arms:
             arm.set_gravity(self.gravity)
         self.grasps = [_rigid_transform(f"grasps[{i}]", g) for i, g in enumerate(grasps)]
-        self.selections = [selection_matrix(s) if isinstance(s, str) else np.asarray(s, float) for s in selections]
+        # validated once (orthonormal (6, c_i) columns); the hot path uses them as they are.
+        self.selections = [
+            selection_matrix(s) if isinstance(s, str) else selection_matrix(np.asarray(s, float)) for s in selections
+        ]
         self.n_modes = int(object.n_modes)
         self._grasp_parts = {i: part for i, part in enumerate(grasp_parts or ()) if part is not None}
         self.grasp_modes = [self._modes_at_grasp(i) for i in range(len(self.arms))]
@@ -213,20 +217,31 @@ class CooperativeSystem:
         twist = self._vector("twist", twist, self.dim)
         qe = self._vector("qe", qe, self.n_modes)
         dqe = self._vector("dqe", dqe, self.n_modes)
-        seeds = self._seeds(q_guess)
+        return self._close(pose, twist, qe, dqe, self._seeds(q_guess))[0]
+
+    def _close(
+        self, pose: np.ndarray, twist: np.ndarray, qe: np.ndarray, dqe: np.ndarray, seeds: Sequence[np.ndarray]
+    ) -> tuple[State, list[coupling.GraspKinematics]]:
+        """:meth:`state_from_object` for checked inputs; also returns the grasps' kinematics it computed."""
+        grasps = self._grasp_kinematics(pose[:3, :3], (self.basis @ twist)[3:], qe, dqe)
+        nu = np.concatenate((twist, dqe))
         q_parts, dq_parts = [], []
-        omega = (self.basis @ twist)[3:]
         for i, arm in enumerate(self.arms):
-            target = self.grasp_target(i, pose, qe)
-            q_i = arm.inverse_kinematics(target, seeds[i], self.selections[i])
-            kinematics = coupling.grasp_kinematics(
-                pose[:3, :3], omega, self.grasps[i][:3, 3], self.grasp_modes[i], qe, dqe, self.basis
-            )
-            jacobian = self.selections[i].T @ arm.terms(q_i, np.zeros(arm.nv)).J
-            grasp_twist = self.selections[i].T @ kinematics.grasp_map @ np.concatenate((twist, dqe))
+            selection = self.selections[i]
+            q_i, jacobian = arm._inverse_kinematics(self.grasp_target(i, pose, qe), seeds[i], selection)
+            grasp_twist = selection.T @ grasps[i].grasp_map @ nu
             q_parts.append(q_i)
-            dq_parts.append(_solve_square(jacobian, grasp_twist, arm))
-        return State(np.concatenate(q_parts), np.concatenate(dq_parts), pose, twist, qe, dqe)
+            dq_parts.append(_solve_square(selection.T @ jacobian, grasp_twist, arm))
+        return State(np.concatenate(q_parts), np.concatenate(dq_parts), pose, twist, qe, dqe), grasps
+
+    def _grasp_kinematics(
+        self, rotation: np.ndarray, omega: np.ndarray, qe: np.ndarray, dqe: np.ndarray
+    ) -> list[coupling.GraspKinematics]:
+        """:func:`coopdyn.coupling.grasp_kinematics` of every grasp for p's rotation (3, 3) and ω (3,), world."""
+        return [
+            coupling.grasp_kinematics(rotation, omega, grasp[:3, 3], modes, qe, dqe, self.basis)
+            for grasp, modes in zip(self.grasps, self.grasp_modes, strict=True)
+        ]
 
     def grasp_target(self, index: int, pose: np.ndarray, qe: np.ndarray) -> np.ndarray:
         """World pose (4, 4) the grasp frame of arm ``index`` must reach: the deformed material frame at the grasp.
@@ -241,11 +256,17 @@ class CooperativeSystem:
 
     def closure_residual(self, state: State) -> float:
         """Largest loop-closure error over the arms (m and rad, on each grasp's selected directions); 0 when closed."""
-        residuals = [
-            np.max(np.abs(arm.pose_error(q, self.grasp_target(i, state.pose, state.qe), self.selections[i])))
-            for i, (arm, q) in enumerate(zip(self.arms, self.split_joints(state.q), strict=True))
-        ]
-        return float(max(residuals))
+        poses = [arm.forward_kinematics(q) for arm, q in zip(self.arms, self.split_joints(state.q), strict=True)]
+        return self._closure_residual(state, poses)
+
+    def _closure_residual(self, state: State, poses: Sequence[np.ndarray]) -> float:
+        """:meth:`closure_residual` from the arms' grasp-frame world poses (4, 4) at ``state.q``."""
+        return float(
+            max(
+                np.max(np.abs(selection.T @ _pose_error(pose, self.grasp_target(i, state.pose, state.qe))[0]))
+                for i, (pose, selection) in enumerate(zip(poses, self.selections, strict=True))
+            )
+        )
 
     def split_joints(self, q: np.ndarray) -> list[np.ndarray]:
         """Split a concatenated joint vector (nq,) into one vector per arm."""
@@ -263,28 +284,42 @@ class CooperativeSystem:
 
     # ------------------------------------------------------------------ the models
     def equation(self, state: State, check: bool = True) -> coupling.SystemEquation:
-        """Eq. (24) at ``state``: ``Ws τ = mass ν̇ + bias`` (see :class:`coopdyn.coupling.SystemEquation`)."""
+        """Eq. (24) at ``state``: ``Ws τ = mass ν̇ + bias`` (see :class:`coopdyn.coupling.SystemEquation`).
+
+        ``check`` validates the state's arrays and that its loops are closed (closure residual at most
+        ``CLOSURE_TOL``, from the same Pinocchio pass as the model).
+        """
         if check:
             self._check_state(state)
+        grasps = self._grasp_kinematics(state.pose[:3, :3], (self.basis @ state.twist)[3:], state.qe, state.dqe)
+        return self._equation(state, grasps, check)
+
+    def _closed_equation(
+        self, pose: np.ndarray, twist: np.ndarray, qe: np.ndarray, dqe: np.ndarray, q_guess: np.ndarray
+    ) -> tuple[State, coupling.SystemEquation]:
+        """Close the loops and build eq. (24) in one go (the simulation's right-hand side), for checked inputs:
+        ``pose`` (4, 4), ``twist`` (dim,), ``qe``, ``dqe`` (N,), ``q_guess`` (nq,) IK seeds. The grasps' kinematics
+        are computed once for both."""
+        state, grasps = self._close(pose, twist, qe, dqe, self.split_joints(q_guess))
+        return state, self._equation(state, grasps, check=False)
+
+    def _equation(self, state: State, grasps: list[coupling.GraspKinematics], check: bool) -> coupling.SystemEquation:
+        """Eq. (24) from the grasps' kinematics; ``check``: refuse a state whose loops are not closed."""
         rotation = state.pose[:3, :3]
         omega = (self.basis @ state.twist)[3:]
         object_mass, object_bias = self.object.newton_euler(rotation, omega, state.qe, state.dqe, self.gravity)
-        grasps, operational = [], []
-        for i, (arm, q, dq) in enumerate(
-            zip(self.arms, self.split_joints(state.q), self.split_joints(state.dq), strict=True)
-        ):
-            grasps.append(
-                coupling.grasp_kinematics(
-                    rotation,
-                    omega,
-                    self.grasps[i][:3, 3],
-                    self.grasp_modes[i],
-                    state.qe,
-                    state.dqe,
-                    self.basis,
+        terms = [arm._terms(state.q[sl], state.dq[sl]) for arm, sl in zip(self.arms, self._joint_slices, strict=True)]
+        if check:
+            residual = self._closure_residual(state, [t.pose for t in terms])
+            if not residual <= CLOSURE_TOL:
+                raise StateError(
+                    f"{self.name}: the state's loops are not closed (closure residual {residual:.3g} > "
+                    f"{CLOSURE_TOL:g}); build states with state_from_object()"
                 )
-            )
-            operational.append(operational_terms(arm.terms(q, dq), self.selections[i], arm.actuated, arm_name=arm.name))
+        operational = [
+            _operational_terms(t, selection, arm.actuated, arm.name)
+            for t, selection, arm in zip(terms, self.selections, self.arms, strict=True)
+        ]
         return coupling.system_equation(object_mass, object_bias, self.basis, grasps, self.selections, operational)
 
     def Ws(self, state: State) -> np.ndarray:
@@ -345,6 +380,77 @@ class CooperativeSystem:
         dnu = coupling.solve_direct(self.equation(state), tau)
         return self._finite(dnu[: self.dim], "dtwist"), self._finite(dnu[self.dim :], "ddqe")
 
+    def direct_dynamics_batch(self, states, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`direct_dynamics` over T samples in one call (offline work on a whole trajectory).
+
+        Args:
+            states: T closed states: a sequence of :class:`State`, or a trajectory-like object whose ``q``, ``dq``
+                (T, nq), ``pose`` (T, 4, 4), ``twist`` (T, dim), ``qe``, ``dqe`` (T, N) are stacked samples (e.g. a
+                :class:`coopdyn.simulate.Trajectory`).
+            taus: (T, a) actuated torques, one row per sample.
+        Returns:
+            dtwist (T, dim) and ddqe (T, N), row k equal to ``direct_dynamics(states[k], taus[k])``.
+        """
+        samples = self._samples(states)
+        taus = self._rows("taus", taus, len(samples), self.n_actuated)
+        results = [self.direct_dynamics(state, tau) for state, tau in zip(samples, taus, strict=True)]
+        return self._stack([r[0] for r in results], self.dim), self._stack([r[1] for r in results], self.n_modes)
+
+    def inverse_dynamics_batch(
+        self,
+        states,
+        dtwists: np.ndarray,
+        ddqe: np.ndarray | None = None,
+        internal: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`inverse_dynamics` over T samples in one call: torques (T, a).
+
+        Args:
+            states: T closed states (see :meth:`direct_dynamics_batch`).
+            dtwists: (T, dim) desired object accelerations.
+            ddqe: (T, N) desired elastic accelerations (rigid / articulated objects), or None.
+            internal: (T, r) internal wrenches F_int, or None.
+        Returns:
+            (T, a), row k equal to ``inverse_dynamics(states[k], dtwists[k], ddqe[k], internal[k])``.
+        """
+        samples = self._samples(states)
+        count = len(samples)
+        dtwists = self._rows("dtwists", dtwists, count, self.dim)
+        ddqe = [None] * count if ddqe is None else self._rows("ddqe", ddqe, count, self.n_modes)
+        internal = [None] * count if internal is None else self._rows("internal", internal, count, None)
+        torques = [
+            self.inverse_dynamics(state, *args) for state, *args in zip(samples, dtwists, ddqe, internal, strict=True)
+        ]
+        return self._stack(torques, self.n_actuated)
+
+    def _samples(self, states) -> list[State]:
+        if all(hasattr(states, name) for name in ("q", "dq", "pose", "twist", "qe", "dqe")):
+            arrays = [np.asarray(getattr(states, name), float) for name in ("q", "dq", "pose", "twist", "qe", "dqe")]
+            if arrays[2].ndim != 3 or len({len(a) for a in arrays}) != 1:
+                raise StateError(
+                    f"{self.name}: a trajectory needs stacked samples (q (T, nq), pose (T, 4, 4), ...), got shapes "
+                    f"{[a.shape for a in arrays]}"
+                )
+            return [State(*sample) for sample in zip(*arrays, strict=True)]
+        samples = list(states)
+        for k, state in enumerate(samples):
+            if not isinstance(state, State):
+                raise StateError(f"{self.name}: states[{k}] is a {type(state).__name__}, expected a coopdyn State")
+        return samples
+
+    def _rows(self, label: str, values, count: int, width: int | None) -> np.ndarray:
+        array = np.asarray(values, dtype=float)
+        if array.ndim == 1 and width == 0:
+            array = array.reshape(count, 0)
+        if array.ndim != 2 or array.shape[0] != count or (width is not None and array.shape[1] != width):
+            expected = f"({count}, {width if width is not None else 'r'})"
+            raise StateError(f"{self.name}: {label} must have shape {expected} (one row per state), got {array.shape}")
+        return array
+
+    @staticmethod
+    def _stack(rows: list[np.ndarray], width: int) -> np.ndarray:
+        return np.array(rows, dtype=float).reshape(len(rows), width)
+
     def reduced_rigid_model(self, state: State) -> coupling.ReducedRigidModel:
         """The paper's two-step form (eqs. (27)–(31)) at ``state``: A, J_sys^{-T}, c and eq. (27)."""
         return coupling.reduced_rigid_model(self.equation(state))
@@ -365,7 +471,7 @@ class CooperativeSystem:
 
         ``internal`` (r,) is F_int in the basis of :meth:`internal_wrench_basis`.
         """
-        return self.inverse_solution(state, dtwist, ddqe, internal).tau
+        return self._inverse(state, dtwist, ddqe, internal)[1]
 
     def inverse_solution(
         self,
@@ -375,10 +481,21 @@ class CooperativeSystem:
         internal: np.ndarray | None = None,
     ) -> Solution:
         """:meth:`inverse_dynamics` with everything it implies: q̈_e, grasp wrenches and joint accelerations."""
+        equation, tau, dnu = self._inverse(state, dtwist, ddqe, internal)
+        wrenches = coupling.grasp_wrenches(equation, self.split_torques(tau), dnu)
+        return Solution(
+            dnu[: self.dim], dnu[self.dim :], tau, wrenches, self._joint_accelerations(state, equation, dnu)
+        )
+
+    def _inverse(
+        self, state: State, dtwist: np.ndarray, ddqe: np.ndarray | None, internal: np.ndarray | None
+    ) -> tuple[coupling.SystemEquation, np.ndarray, np.ndarray]:
+        """The inverse model: eq. (24) at ``state``, the torques τ (a,) and ``ν̇ = [V̇_p; q̈_e]`` (dim + N,)."""
         dtwist = self._vector("dtwist", dtwist, self.dim, default=False)
         equation = self.equation(state)
         rows = self.dim + self.n_modes
-        _, rank = coupling.null_space(equation.Ws, RANK_RTOL)
+        # rank W_s <= a: with fewer actuators than rows the object is flexible, no SVD needed to tell.
+        rank = coupling.null_space(equation.Ws, RANK_RTOL)[1] if self.n_actuated >= rows else self.n_actuated
         if rank == rows:
             ddqe = self._vector("ddqe", ddqe, self.n_modes)
             dnu = np.concatenate((dtwist, ddqe))
@@ -388,18 +505,20 @@ class CooperativeSystem:
             if ddqe is not None and self.n_modes:
                 raise DynamicsError(
                     f"{self.name}: the object is flexible (W_s is {rows}x{self.n_actuated}, rank "
-                    f"{rank} < {rows}): its elastic accelerations cannot be imposed; only the {self.dim} "
-                    f"components of the object acceleration can, q̈_e then follows from eq. (27)"
+                    f"{rank if self.n_actuated >= rows else f'<= {rank}'} < {rows}): its elastic accelerations "
+                    f"cannot be imposed; only the {self.dim} components of the object acceleration can, q̈_e then "
+                    f"follows from eq. (27)"
                 )
             reduced = coupling.reduced_rigid_model(equation)
-            jsys_rank = np.linalg.matrix_rank(reduced.J_sys_inv_T, tol=RANK_RTOL * np.abs(reduced.J_sys_inv_T).max())
+            tau, _, _, singular = np.linalg.lstsq(reduced.J_sys_inv_T, reduced.A @ dtwist + reduced.c, rcond=None)
+            # rank of J_sys^{-T} from the singular values lstsq computed (as np.linalg.matrix_rank with this tol)
+            jsys_rank = int(np.count_nonzero(singular > RANK_RTOL * np.abs(reduced.J_sys_inv_T).max()))
             if jsys_rank < self.dim:
                 raise DynamicsError(
                     f"{self.name}: J_sys^{{-T}} has rank {jsys_rank} < {self.dim}: the {self.n_actuated} actuated "
                     f"joints cannot impose an arbitrary object acceleration; only a {jsys_rank}-dimensional "
                     f"subspace is achievable"
                 )
-            tau, *_ = np.linalg.lstsq(reduced.J_sys_inv_T, reduced.A @ dtwist + reduced.c, rcond=None)
             # One step of iterative refinement against the one-shot direct model: the stiff modes make eq. (24)
             # ill-conditioned (cond ~1e9), and this keeps direct(inverse(x)) == x at rounding level.
             miss = dtwist - coupling.solve_direct(equation, tau)[: self.dim]
@@ -410,14 +529,15 @@ class CooperativeSystem:
             basis = self._internal_basis(equation)
             internal = self._vector("internal", internal, basis.shape[1], default=False)
             tau = tau + basis @ internal
-        tau = self._finite(tau, "tau")
-        wrenches = coupling.grasp_wrenches(equation, self.split_torques(tau), dnu)
-        return Solution(dtwist, dnu[self.dim :], tau, wrenches, self._joint_accelerations(state, equation, dnu))
+        return equation, self._finite(tau, "tau"), dnu
 
     def direct_solution(self, state: State, tau: np.ndarray) -> Solution:
         """:meth:`direct_dynamics` with grasp wrenches and joint accelerations."""
         tau = self._vector("tau", tau, self.n_actuated, default=False)
-        equation = self.equation(state)
+        return self._direct_solution(state, self.equation(state), tau)
+
+    def _direct_solution(self, state: State, equation: coupling.SystemEquation, tau: np.ndarray) -> Solution:
+        """:meth:`direct_solution` from eq. (24) at ``state`` and checked torques ``tau`` (a,)."""
         dnu = coupling.solve_direct(equation, tau)
         dnu = self._finite(dnu, "acceleration")
         wrenches = coupling.grasp_wrenches(equation, self.split_torques(tau), dnu)
@@ -449,15 +569,20 @@ class CooperativeSystem:
         return self._joint_accelerations(state, self.equation(state), dnu)
 
     def _joint_accelerations(self, state: State, equation: coupling.SystemEquation, dnu: np.ndarray) -> np.ndarray:
-        parts = []
-        for i, (arm, q, dq) in enumerate(
-            zip(self.arms, self.split_joints(state.q), self.split_joints(state.dq), strict=True)
-        ):
-            terms = arm.terms(q, dq)
-            selection = self.selections[i]
-            grasp_acceleration = equation.grasp_wrench_maps[i].T @ dnu + equation.selected_drifts[i]
-            parts.append(_solve_square(selection.T @ terms.J, grasp_acceleration - selection.T @ terms.drift, arm))
-        return np.concatenate(parts)
+        """Eq. (15) solved for every arm: ``J_Li q̈_i = W_iL_iᵀ ν̇ + L_iᵀ h_i − J̇_Li q̇_i`` (nq,), from the terms the
+        equation holds (``J_Li`` passed its conditioning check when the equation was built)."""
+        return np.concatenate(
+            [
+                np.linalg.solve(jacobian, wrench_map.T @ dnu + drift - joint_drift)
+                for jacobian, wrench_map, drift, joint_drift in zip(
+                    equation.grasp_jacobians,
+                    equation.grasp_wrench_maps,
+                    equation.selected_drifts,
+                    equation.joint_drifts,
+                    strict=True,
+                )
+            ]
+        )
 
     # ------------------------------------------------------------------ energy
     def energy(self, state: State) -> dict[str, float]:
@@ -491,20 +616,18 @@ class CooperativeSystem:
 
     # ------------------------------------------------------------------ input checks
     def _check_state(self, state: State) -> None:
+        """Shapes, finiteness and the pose of ``state`` (its closure is checked by :meth:`equation`)."""
         if not isinstance(state, State):
             raise StateError(f"{self.name}: expected a coopdyn State, got {type(state).__name__}")
-        self._vector("q", state.q, self.nq, default=False)
-        self._vector("dq", state.dq, self.nq, default=False)
+        for label, value, size in (
+            ("q", state.q, self.nq),
+            ("dq", state.dq, self.nq),
+            ("twist", state.twist, self.dim),
+            ("qe", state.qe, self.n_modes),
+            ("dqe", state.dqe, self.n_modes),
+        ):
+            _finite_vector(f"{self.name}: {label}", value, size, error=StateError, copy=False)
         self._check_pose("pose", state.pose)
-        self._vector("twist", state.twist, self.dim, default=False)
-        self._vector("qe", state.qe, self.n_modes, default=False)
-        self._vector("dqe", state.dqe, self.n_modes, default=False)
-        residual = self.closure_residual(state)
-        if not residual <= CLOSURE_TOL:
-            raise StateError(
-                f"{self.name}: the state's loops are not closed (closure residual {residual:.3g} > {CLOSURE_TOL:g}); "
-                f"build states with state_from_object()"
-            )
 
     def _vector(self, label: str, value, size: int, default: bool = True) -> np.ndarray:
         if value is None:
@@ -516,11 +639,11 @@ class CooperativeSystem:
     def _check_pose(self, label: str, pose) -> np.ndarray:
         pose = _rigid_transform(f"{self.name}: {label}", pose, error=StateError)
         if self.motion == "planar":
-            rotation = pose[:3, :3]
-            if abs(pose[2, 3]) > 1e-9 or np.abs(rotation[2, :2]).max() > 1e-9 or abs(rotation[2, 2] - 1) > 1e-9:
+            r20, r21, r22, z = pose[2].tolist()
+            if abs(z) > 1e-9 or max(abs(r20), abs(r21)) > 1e-9 or abs(r22 - 1) > 1e-9:
                 raise StateError(
                     f"{self.name}: {label} is not in the x–y plane of this planar system "
-                    f"(z = {pose[2, 3]:.3g}, rotation axis not z)"
+                    f"(z = {z:.3g}, rotation axis not z)"
                 )
         return pose
 
@@ -550,41 +673,64 @@ class CooperativeSystem:
         )
 
 
-def _solve_square(matrix: np.ndarray, rhs: np.ndarray, arm: Arm) -> np.ndarray:
-    condition = np.linalg.cond(matrix)
-    if not condition < 1e10:
-        raise KinematicsError(
-            f"arm {arm.name!r} ({arm.urdf_path}): its grasp Jacobian is singular (condition number {condition:.3g})"
-        )
-    return np.linalg.solve(matrix, rhs)
+def _solve_square(matrix: np.ndarray, rhs: np.ndarray, arm: Arm, max_condition: float = 1e10) -> np.ndarray:
+    """``matrix⁻¹ rhs`` for an arm's square grasp Jacobian (c, c); :class:`KinematicsError` if its 2-norm condition
+    number is not below ``max_condition``. The check is the Frobenius bound ``κ₂ <= ‖A‖_F ‖A⁻¹‖_F`` of the LU
+    inverse, and the exact ``np.linalg.cond`` only when that bound fails."""
+    try:
+        inverse = np.linalg.inv(matrix)
+        bound = math.sqrt(np.vdot(matrix, matrix) * np.vdot(inverse, inverse))
+    except np.linalg.LinAlgError:
+        inverse, bound = None, math.inf
+    if not bound < max_condition:
+        condition = np.linalg.cond(matrix)
+        if inverse is None or not condition < max_condition:
+            raise KinematicsError(
+                f"arm {arm.name!r} ({arm.urdf_path}): its grasp Jacobian is singular (condition number {condition:.3g})"
+            )
+    return inverse @ rhs
 
 
-def _finite_vector(label: str, value, size: int, error: type[Exception] = ModelError) -> np.ndarray:
+def _all_finite(array: np.ndarray) -> bool:
+    """Whether every entry of ``array`` is finite."""
+    return bool(np.isfinite(array).all())
+
+
+def _finite_vector(label: str, value, size: int, error: type[Exception] = ModelError, copy: bool = True) -> np.ndarray:
+    """``value`` as a float (size,) array (a copy unless ``copy`` is False); ``error`` if it is not finite."""
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise error(f"{label}: expected {size} real numbers, got {value!r}") from None
     if array.shape != (size,):
         raise error(f"{label}: expected shape ({size},), got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not _all_finite(array):
         raise error(f"{label}: must be finite, got {array.tolist()}")
-    return array.copy()
+    return array.copy() if copy else array
 
 
 def _rigid_transform(label: str, value, error: type[Exception] = ModelError) -> np.ndarray:
+    """A copy of ``value`` as a (4, 4) rigid transform (orthonormal rotation within 1e-9, det +1, last row 0 0 0 1).
+
+    The checks run on Python floats: the numpy versions cost ~15 µs per pose, here ~2 µs."""
     try:
         pose = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise error(f"{label}: expected a 4x4 pose, got {value!r}") from None
     if pose.shape != (4, 4):
         raise error(f"{label}: expected a 4x4 pose, got shape {pose.shape}")
-    if not np.all(np.isfinite(pose)):
+    if not _all_finite(pose):
         raise error(f"{label}: pose must be finite")
-    rotation = pose[:3, :3]
-    if (
-        np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-9
-        or np.linalg.det(rotation) < 0
-        or np.abs(pose[3] - [0, 0, 0, 1]).max() > 0
-    ):
+    (a, b, c, _), (d, e, f, _), (g, h, i, _), last = pose.tolist()
+    gram_error = max(
+        abs(a * a + d * d + g * g - 1.0),
+        abs(b * b + e * e + h * h - 1.0),
+        abs(c * c + f * f + i * i - 1.0),
+        abs(a * b + d * e + g * h),
+        abs(a * c + d * f + g * i),
+        abs(b * c + e * f + h * i),
+    )  # max |RᵀR − I|
+    determinant = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if gram_error > 1e-9 or determinant < 0 or last != [0.0, 0.0, 0.0, 1.0]:
         raise error(f"{label}: not a rigid transform (rotation not orthonormal or last row not [0 0 0 1])")
     return pose.copy()

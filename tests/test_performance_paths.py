@@ -1,0 +1,221 @@
+"""The fast paths of issue 7 against the straightforward formulas they replace (no timing here: benchmarks/)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import coopdyn
+from coopdyn import coupling
+from coopdyn.arm import ArmTerms, operational_terms
+from coopdyn.config import load
+from coopdyn.simulate import _ObjectCoordinates
+from coopdyn.system import _rigid_transform, _solve_square
+
+CASES = Path(__file__).resolve().parent.parent / "models" / "cases"
+
+
+@pytest.fixture(scope="module")
+def systems():
+    return {name: load(CASES / f"{name}.toml") for name in ("rigid", "flexible", "articulated", "spatial_ur5_beam")}
+
+
+def moving_state(system, rng):
+    initial = system.initial_state()
+    pose = initial.pose.copy()
+    pose[:2, 3] += 0.01 * rng.standard_normal(2)
+    return system.state_from_object(
+        pose,
+        0.3 * rng.standard_normal(system.dim),
+        1e-6 * rng.standard_normal(system.n_modes),
+        1e-3 * rng.standard_normal(system.n_modes),
+        q_guess=initial.q,
+    )
+
+
+def straightforward_operational(terms, L, actuated):
+    """Eq. (11) as first written: SVD condition number, J⁻ᵀ by a solve against the identity."""
+    J_L = L.T @ terms.J
+    sv = np.linalg.svd(J_L, compute_uv=False)
+    J_inv_T = np.linalg.solve(J_L.T, np.eye(J_L.shape[1]))
+    A_x = J_inv_T @ terms.A @ J_inv_T.T
+    A_x = 0.5 * (A_x + A_x.T)
+    return sv[0] / sv[-1], A_x, J_inv_T @ terms.c - A_x @ (L.T @ terms.drift), J_inv_T, J_inv_T[:, actuated]
+
+
+@pytest.mark.parametrize("case", ["rigid", "spatial_ur5_beam"])
+def test_operational_terms_equal_the_straightforward_formula(systems, case):
+    system = systems[case]
+    rng = np.random.default_rng(1)
+    state = moving_state(system, rng)
+    for arm, q, dq, L in zip(
+        system.arms, system.split_joints(state.q), system.split_joints(state.dq), system.selections, strict=True
+    ):
+        terms = arm.terms(q, dq)
+        fast = operational_terms(terms, L, arm.actuated, arm.name)
+        _, A_x, c_x, J_inv_T, J_a_inv_T = straightforward_operational(terms, L, arm.actuated)
+        for got, expected in ((fast.A_x, A_x), (fast.c_x, c_x), (fast.J_inv_T, J_inv_T), (fast.J_a_inv_T, J_a_inv_T)):
+            np.testing.assert_array_equal(got, expected)  # bit for bit: the same LAPACK calls
+            assert not got.flags.writeable
+
+
+def _terms_with_jacobian(J: np.ndarray) -> ArmTerms:
+    m = J.shape[1]
+    return ArmTerms(A=np.eye(m), c=np.zeros(m), J=J, drift=np.zeros(6), pose=np.eye(4))
+
+
+@pytest.mark.parametrize("condition", [1e3, 5e8, 2e9, 1e14])
+def test_conditioning_check_decides_exactly_as_the_svd(condition):
+    """The Frobenius bound only skips the SVD when κ₂ is certainly below the limit; near it the SVD decides."""
+    rng = np.random.default_rng(2)
+    U, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+    V, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+    J = U @ np.diag(np.geomspace(1.0, 1.0 / condition, 6)) @ V.T
+    kappa = np.linalg.cond(J)
+    terms = _terms_with_jacobian(J)
+    if kappa <= 1e9:
+        operational_terms(terms, "weld", range(6), arm_name="probe")
+    else:
+        with pytest.raises(coopdyn.KinematicsError, match=r"'probe'.*condition number"):
+            operational_terms(terms, "weld", range(6), arm_name="probe")
+
+
+def test_exactly_singular_jacobian_is_refused_with_its_condition_number():
+    J = np.eye(6)
+    J[5] = 0.0
+    with pytest.raises(coopdyn.KinematicsError, match=r"'probe'.*condition number inf"):
+        operational_terms(_terms_with_jacobian(J), "weld", range(6), arm_name="probe")
+
+
+def test_solve_square_matches_solve_and_refuses_singular(systems):
+    arm = systems["rigid"].arms[0]
+    rng = np.random.default_rng(3)
+    matrix, rhs = rng.standard_normal((3, 3)), rng.standard_normal(3)
+    np.testing.assert_allclose(_solve_square(matrix, rhs, arm), np.linalg.solve(matrix, rhs), rtol=1e-13)
+    nearly = matrix.copy()
+    nearly[2] = nearly[0] + 1e-12 * nearly[1]
+    with pytest.raises(coopdyn.KinematicsError, match="singular"):
+        _solve_square(nearly, rhs, arm)
+
+
+def test_grasp_map_equals_screw_transform_times_basis(systems):
+    rng = np.random.default_rng(4)
+    for system in systems.values():
+        state = moving_state(system, rng)
+        rotation, omega = state.pose[:3, :3], (system.basis @ state.twist)[3:]
+        for grasp, modes in zip(system.grasps, system.grasp_modes, strict=True):
+            kin = coupling.grasp_kinematics(rotation, omega, grasp[:3, 3], modes, state.qe, state.dqe, system.basis)
+            dim = system.dim
+            np.testing.assert_array_equal(kin.grasp_map[:, :dim], coupling.screw_transform(kin.lever) @ system.basis)
+            np.testing.assert_array_equal(kin.grasp_map[:3, dim:], rotation @ modes[:3])
+
+
+def test_spd_solve_equals_scipy_cholesky():
+    rng = np.random.default_rng(5)
+    X = rng.standard_normal((25, 25))
+    matrix = X @ X.T + 25 * np.diag(10.0 ** rng.uniform(-3, 6, 25))
+    rhs = rng.standard_normal((25, 4))
+    scale = 1.0 / np.sqrt(np.abs(np.diag(matrix)))
+    factor = scipy.linalg.cho_factor(matrix * scale[:, None] * scale[None, :], check_finite=False)
+    expected = scale[:, None] * scipy.linalg.cho_solve(factor, scale[:, None] * rhs, check_finite=False)
+    np.testing.assert_array_equal(coupling._spd_solve(matrix, rhs), expected)
+    np.testing.assert_array_equal(coupling._spd_solve(matrix, rhs[:, 0]), expected[:, 0])
+    with pytest.raises(coopdyn.DynamicsError, match="not positive definite"):
+        coupling._spd_solve(-matrix, rhs)
+
+
+def test_rigid_transform_check_agrees_with_numpy():
+    rng = np.random.default_rng(6)
+
+    def numpy_accepts(pose):
+        R = pose[:3, :3]
+        return not (
+            np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0 or np.abs(pose[3] - [0, 0, 0, 1]).max() > 0
+        )
+
+    for k in range(300):
+        pose = np.eye(4)
+        pose[:3, :3] = scipy.linalg.expm(np.cross(np.eye(3), rng.standard_normal(3)))
+        pose[:3, 3] = rng.standard_normal(3)
+        kind = k % 5
+        if kind == 1:
+            pose[:3, :3] += 10.0 ** rng.uniform(-11, -7) * rng.standard_normal((3, 3))
+        elif kind == 2:
+            pose[:3, 0] *= -1.0  # a reflection
+        elif kind == 3:
+            pose[3, rng.integers(4)] += 1e-300 if rng.random() < 0.5 else 0.5
+        elif kind == 4:
+            pose[:3, :3] *= 1.0 + 10.0 ** rng.uniform(-11, -8)
+        try:
+            _rigid_transform("pose", pose, error=coopdyn.StateError)
+            accepted = True
+        except coopdyn.StateError:
+            accepted = False
+        assert accepted == numpy_accepts(pose), (k, pose)
+    with pytest.raises(coopdyn.StateError, match="finite"):
+        _rigid_transform("pose", np.full((4, 4), np.nan), error=coopdyn.StateError)
+
+
+@pytest.mark.parametrize("case", ["flexible", "spatial_ur5_beam"])
+def test_closed_equation_equals_state_from_object_then_equation(systems, case):
+    system = systems[case]
+    state = moving_state(system, np.random.default_rng(7))
+    closed, equation = system._closed_equation(state.pose, state.twist, state.qe, state.dqe, state.q)
+    again = system.state_from_object(state.pose, state.twist, state.qe, state.dqe, q_guess=state.q)
+    np.testing.assert_array_equal(closed.q, again.q)
+    np.testing.assert_array_equal(closed.dq, again.dq)
+    reference = system.equation(again)
+    for name in ("mass", "bias", "Ws"):
+        np.testing.assert_array_equal(getattr(equation, name), getattr(reference, name))
+
+
+def test_warm_started_inverse_kinematics_reaches_the_same_state(systems):
+    """A seed one step ahead (q + q̇ Δt, as the simulation predicts) and the exact solution give the same state."""
+    system = systems["flexible"]
+    state = moving_state(system, np.random.default_rng(8))
+    cold = system.state_from_object(state.pose, state.twist, state.qe, state.dqe)  # the file's seeds
+    warm = system.state_from_object(state.pose, state.twist, state.qe, state.dqe, q_guess=state.q + 1e-4 * state.dq)
+    np.testing.assert_allclose(warm.q, cold.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(warm.dq, cold.dq, rtol=1e-12, atol=1e-13)
+    # the Jacobian the IK returns is the one the arm's terms give at the solution
+    arm, selection = system.arms[0], system.selections[0]
+    q, jacobian = arm._inverse_kinematics(system.grasp_target(0, state.pose, state.qe), state.q[:3], selection)
+    np.testing.assert_array_equal(jacobian, arm.terms(q, np.zeros(3)).J)
+
+
+def test_inverse_solution_joint_accelerations_from_the_equation(systems):
+    """ddq from the equation's J_L and L J̇ q̇ equals the straightforward per-arm recomputation."""
+    system = systems["articulated"]
+    state = moving_state(system, np.random.default_rng(9))
+    solution = system.inverse_solution(state, np.array([0.1, -0.2, 0.3]))
+    equation = system.equation(state)
+    dnu = np.concatenate((solution.dtwist, solution.ddqe))
+    parts = []
+    for i, (arm, q, dq) in enumerate(
+        zip(system.arms, system.split_joints(state.q), system.split_joints(state.dq), strict=True)
+    ):
+        terms, L = arm.terms(q, dq), system.selections[i]
+        acceleration = equation.grasp_wrench_maps[i].T @ dnu + equation.selected_drifts[i]
+        parts.append(np.linalg.solve(L.T @ terms.J, acceleration - L.T @ terms.drift))
+    np.testing.assert_array_equal(solution.ddq, np.concatenate(parts))
+
+
+def test_simulation_reuses_the_equation_of_the_last_right_hand_side(systems):
+    system = systems["flexible"]
+    coordinates = _ObjectCoordinates(system)
+    state = system.initial_state()
+    coordinates.q_guess = state.q
+    y = coordinates.pack(state)
+    _, equation = coordinates.closed(0.0, y)
+    assert coordinates.equation_at(0.0, y.copy()) is equation
+    moved = y.copy()
+    moved[0] += 1e-6
+    fresh = coordinates.equation_at(0.0, moved)
+    assert fresh is not equation
+    expected = system.equation(coordinates.state(moved), check=False)
+    np.testing.assert_allclose(fresh.mass, expected.mass, rtol=1e-12)
+    with pytest.raises(coopdyn.SimulationError, match="non-finite"):
+        coordinates.closed(0.0, np.full_like(y, np.nan))
