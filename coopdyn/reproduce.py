@@ -31,8 +31,8 @@ import numpy as np
 
 from coopdyn import control, validation
 from coopdyn.config import load
-from coopdyn.simulate import Trajectory, simulate
-from coopdyn.system import CooperativeSystem
+from coopdyn.simulate import TorqueFunction, Trajectory, simulate
+from coopdyn.system import CooperativeSystem, State
 
 CASES_DIR = Path(__file__).resolve().parent.parent / "models" / "cases"
 LIFT = np.array([0.0, 0.1, 0.0])
@@ -65,28 +65,35 @@ class CaseResult:
             "ddqe_error": float(np.max(np.abs(traj.ddqe - self.reference_ddqe), initial=0.0)),
             "wrench_error": float(np.max(np.abs(traj.wrenches - self.reference_wrenches))),
             "closure": float(np.max(traj.closure)),
+            "energy_balance": float(np.max(np.abs(traj.energy - traj.energy[0] - (traj.work - traj.dissipated)))),
         }
+
+
+def case_scenario(name: str, system: CooperativeSystem) -> tuple[State, TorqueFunction]:
+    """The initial state and torque law of case ``name`` (see the module docstring)."""
+    start = system.initial.pose
+    reference = control.translation_reference(system, start, LIFT, LIFT_TIME)
+    if name == "rigid":
+        state, _ = control.static_equilibrium(system, start)
+        return state, control.computed_torque(system, reference, stiffness=100.0, damping=20.0, internal=INTERNAL_FORCE)
+    if name == "articulated":
+        # Start from a deflected equilibrium (the least-norm torques and joint deflection that balance gravity):
+        # the vibration-suppression law then drives q_e to zero through the full-rank W_s.
+        state, _ = control.static_equilibrium(system, start, hold_undeformed=False)
+        return state, control.computed_torque(
+            system, reference, stiffness=100.0, damping=20.0, elastic_stiffness=400.0, elastic_damping=40.0
+        )
+    state, tau_eq = control.static_equilibrium(system, start)
+    return state, control.joint_tracking(
+        system, reference, tau_eq, stiffness=2000.0, damping=100.0, deflection=state.qe
+    )
 
 
 def run_case(name: str, out: Path, run_time: float = RUN_TIME) -> CaseResult:
     """Run one case (``"rigid"``, ``"flexible"`` or ``"articulated"``) and write its figures into ``out``."""
     system = load(CASES_DIR / f"{name}.toml")
-    start = system.initial.pose
-    reference = control.translation_reference(system, start, LIFT, LIFT_TIME)
-    if name == "rigid":
-        state, _ = control.static_equilibrium(system, start)
-        tau_fn = control.computed_torque(system, reference, stiffness=100.0, damping=20.0, internal=INTERNAL_FORCE)
-    elif name == "articulated":
-        # Start from a deflected equilibrium (the least-norm torques and joint deflection that balance gravity):
-        # the vibration-suppression law then drives q_e to zero through the full-rank W_s.
-        state, _ = control.static_equilibrium(system, start, hold_undeformed=False)
-        tau_fn = control.computed_torque(
-            system, reference, stiffness=100.0, damping=20.0, elastic_stiffness=400.0, elastic_damping=40.0
-        )
-    else:
-        state, tau_eq = control.static_equilibrium(system, start)
-        tau_fn = control.joint_tracking(system, reference, tau_eq, stiffness=2000.0, damping=100.0, deflection=state.qe)
-    trajectory = simulate(system, state, tau_fn, run_time, SAMPLE_TIME, rtol=1e-7, atol=1e-10)
+    state, tau_fn = case_scenario(name, system)
+    trajectory = simulate(system, state, tau_fn, run_time, SAMPLE_TIME, rtol=1e-8, atol=1e-10)
     ref_dtwist, ref_ddqe, ref_wrenches = _reference_along(system, trajectory)
     result = CaseResult(name, system, trajectory, ref_dtwist, ref_ddqe, ref_wrenches, [])
     return CaseResult(**{**result.__dict__, "figures": _figures(result, out)})
@@ -179,8 +186,9 @@ def _elastic_figure(result: CaseResult, out: Path) -> Path:
 def summary_table(results: list[CaseResult]) -> str:
     """Markdown table of the maximum model-vs-reference differences of every case."""
     lines = [
-        "| case | class | W_s | max abs V̇_p | max abs ΔV̇_p | max abs q̈_e | max abs Δq̈_e | max abs ΔF | max closure |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| case | class | W_s | max abs V̇_p | max abs ΔV̇_p | max abs q̈_e | max abs Δq̈_e | max abs ΔF "
+        "| max closure | energy balance (J) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for result in results:
         errors = result.errors()
@@ -188,7 +196,8 @@ def summary_table(results: list[CaseResult]) -> str:
         lines.append(
             f"| {result.name} | {report.kind} | {report.rows}×{report.cols} rank {report.rank} "
             f"| {errors['dtwist']:.3g} | {errors['dtwist_error']:.2e} | {errors['ddqe']:.3g} "
-            f"| {errors['ddqe_error']:.2e} | {errors['wrench_error']:.2e} | {errors['closure']:.2e} |"
+            f"| {errors['ddqe_error']:.2e} | {errors['wrench_error']:.2e} | {errors['closure']:.2e} "
+            f"| {errors['energy_balance']:.1e} |"
         )
     return "\n".join(lines) + "\n"
 

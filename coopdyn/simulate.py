@@ -31,8 +31,11 @@ from coopdyn.system import CooperativeSystem, State
 
 TorqueFunction = Callable[[float, State], np.ndarray]
 
-#: ω_max · dt above which "auto" switches from DOP853 to Radau.
-STIFFNESS_THRESHOLD = 30.0
+#: Fastest elastic mode (rad/s) above which "auto" integrates with Radau instead of DOP853: past it, the explicit
+#: method's stability limit (step ≈ 3.3 / ω_max) costs more right-hand sides than Radau's Newton iterations.
+STIFF_OMEGA = 2.0e4
+#: Condition number of an arm's grasp Jacobian L_iᵀ J_i at which a run stops (approaching a singularity).
+MAX_CONDITION = 1.0e6
 
 
 @dataclass(frozen=True)
@@ -44,7 +47,9 @@ class Trajectory:
         qe, dqe, ddqe: (T, N) elastic coordinates, rates and accelerations. q, dq, ddq: (T, nq) all arms' joints.
         tau: (T, a) actuated torques. wrenches: (T, c) grasp wrenches of all arms, concatenated in arm order
         (world axes, eq. (13)). closure: (T,) closure residual. energy: (T,) total mechanical energy (J).
-        power: (T,) power of the actuated torques τ · q̇_a (W).
+        power: (T,) power of the actuated torques τ · q̇_a (W). work: (T,) ∫ τ · q̇_a dt (J) and dissipated: (T,)
+        ∫ q̇_eᵀ D_ee q̇_e dt (J), integrated with the motion, so that ``energy − energy[0] == work − dissipated`` up
+        to the integrator's tolerance (the energy balance).
     """
 
     t: np.ndarray
@@ -62,6 +67,8 @@ class Trajectory:
     closure: np.ndarray
     energy: np.ndarray
     power: np.ndarray
+    work: np.ndarray
+    dissipated: np.ndarray
     method: str = ""
 
     def columns(self) -> dict[str, np.ndarray]:
@@ -76,7 +83,7 @@ class Trajectory:
             values = getattr(self, name)
             for k in range(values.shape[1]):
                 table[f"{name}_{k}"] = values[:, k]
-        for name in ("closure", "energy", "power"):
+        for name in ("closure", "energy", "power", "work", "dissipated"):
             table[name] = getattr(self, name)
         return table
 
@@ -98,7 +105,7 @@ class Trajectory:
 
 
 class _ObjectCoordinates:
-    """Maps between the ODE vector ``y = [pose coordinates, twist, q_e, q̇_e]`` and system states."""
+    """Maps between the ODE vector ``y = [pose coordinates, twist, q_e, q̇_e, work, dissipated]`` and states."""
 
     def __init__(self, system: CooperativeSystem) -> None:
         self.system = system
@@ -118,11 +125,11 @@ class _ObjectCoordinates:
             coordinates = np.array([pose[0, 3], pose[1, 3], np.arctan2(pose[1, 0], pose[0, 0])])
         else:
             coordinates = np.concatenate((pose[:3, 3], Rotation.from_matrix(pose[:3, :3]).as_quat()))
-        return np.concatenate((coordinates, state.twist, state.qe, state.dqe))
+        return np.concatenate((coordinates, state.twist, state.qe, state.dqe, [0.0, 0.0]))
 
     def split(self, y: np.ndarray):
         n, d, m = self.n_pose, self.dim, self.n_modes
-        return y[:n], y[n : n + d], y[n + d : n + d + m], y[n + d + m :]
+        return y[:n], y[n : n + d], y[n + d : n + d + m], y[n + d + m : n + d + 2 * m]
 
     def pose(self, coordinates: np.ndarray) -> np.ndarray:
         pose = np.eye(4)
@@ -134,12 +141,6 @@ class _ObjectCoordinates:
             pose[:3, :3] = Rotation.from_quat(coordinates[3:] / np.linalg.norm(coordinates[3:])).as_matrix()
             pose[:3, 3] = coordinates[:3]
         return pose
-
-    def state(self, y: np.ndarray) -> State:
-        coordinates, twist, qe, dqe = self.split(y)
-        state = self.system.state_from_object(self.pose(coordinates), twist, qe, dqe, q_guess=self.q_guess)
-        self.q_guess = state.q
-        return state
 
     def closed(self, t: float, y: np.ndarray) -> tuple[State, coupling.SystemEquation]:
         """The closed state at ``y`` (time ``t``) and eq. (24) there, in one pass (the right-hand side's work)."""
@@ -191,6 +192,7 @@ def simulate(
     rtol: float = 1e-9,
     atol: float = 1e-11,
     progress: bool | None = None,
+    max_condition: float = MAX_CONDITION,
 ) -> Trajectory:
     """Integrate the direct model from ``state`` for ``t_final`` seconds, sampled every ``dt``.
 
@@ -200,13 +202,16 @@ def simulate(
         tau_fn: ``tau_fn(t, state) -> (a,)`` actuated torques.
         t_final: duration (s).
         dt: output step (s).
-        method: ``"auto"`` (DOP853, or Radau when the fastest mode makes the problem stiff: ω_max · dt > 30), or any
+        method: ``"auto"`` (DOP853, or Radau when the fastest elastic mode exceeds ``STIFF_OMEGA``), or any
             ``solve_ivp`` method name.
         rtol: relative tolerance of the integrator.
         atol: absolute tolerance on positions (velocity tolerances are scaled by each mode's ω).
         progress: show a tqdm bar (default: only when stderr is a terminal).
+        max_condition: stop with :class:`SimulationError` as soon as an arm's grasp Jacobian ``L_iᵀ J_i`` is this
+            ill-conditioned (approaching a singularity), instead of creeping into it in ever smaller steps.
     Raises:
-        SimulationError: the run diverged, hit a singular or unreachable configuration, or torques were not finite.
+        SimulationError: the run diverged, approached a singular or unreachable configuration, or torques were not
+            finite (the message gives the time and the cause).
     """
     if not (np.isfinite(t_final) and np.isfinite(dt) and t_final > 0 and 0 < dt <= t_final):
         raise SimulationError(f"need 0 < dt <= t_final, finite; got t_final={t_final!r}, dt={dt!r}")
@@ -214,7 +219,7 @@ def simulate(
     coordinates.q_guess = state.q
     omega_max = 2 * np.pi * float(np.max(system.object.frequencies_hz, initial=0.0))
     if method == "auto":
-        method = "Radau" if omega_max * dt > STIFFNESS_THRESHOLD else "DOP853"
+        method = "Radau" if omega_max > STIFF_OMEGA else "DOP853"
     y0 = coordinates.pack(state)
     times = np.linspace(0.0, t_final, round(t_final / dt) + 1)
     bar = _progress_bar(t_final, progress)
@@ -230,7 +235,9 @@ def simulate(
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         try:
             current, equation = coordinates.closed(t, y)
-            dnu = coupling.solve_direct(equation, torques(t, current))
+            _check_conditioning(system, equation, t, max_condition)
+            tau = torques(t, current)
+            dnu = coupling.solve_direct(equation, tau)
         except SimulationError:
             raise
         except CoopdynError as error:
@@ -240,8 +247,16 @@ def simulate(
         if bar is not None:
             bar.update(max(0.0, t - bar.n))
         pose_coordinates, twist, _, dqe = coordinates.split(y)
+        power = tau @ current.dq[system.actuated_dofs]
+        dissipation = dqe @ system.object.damping @ dqe
         return np.concatenate(
-            (coordinates.pose_rate(pose_coordinates, twist), dnu[: system.dim], dqe, dnu[system.dim :])
+            (
+                coordinates.pose_rate(pose_coordinates, twist),
+                dnu[: system.dim],
+                dqe,
+                dnu[system.dim :],
+                [power, dissipation],
+            )
         )
 
     options = {}
@@ -251,7 +266,8 @@ def simulate(
     if system.n_modes:
         # q̇_e ≈ ω q_e: scale the velocity tolerances so that every mode is resolved to the same relative accuracy.
         omegas = 2 * np.pi * np.asarray(system.object.frequencies_hz)
-        tolerance[-system.n_modes :] = atol * np.maximum(omegas, 1.0)
+        dqe_slice = slice(y0.size - 2 - system.n_modes, y0.size - 2)
+        tolerance[dqe_slice] = atol * np.maximum(omegas, 1.0)
     try:
         result = scipy.integrate.solve_ivp(
             rhs, (0.0, t_final), y0, method=method, t_eval=times, rtol=rtol, atol=tolerance, **options
@@ -262,6 +278,16 @@ def simulate(
     if not result.success:
         raise SimulationError(f"the integrator ({method}) failed at t = {result.t[-1]:.6g} s: {result.message}")
     return _sample(system, coordinates, result.t, result.y.T, torques, method)
+
+
+def _check_conditioning(system: CooperativeSystem, equation: coupling.SystemEquation, t: float, limit: float) -> None:
+    for arm, jacobian in zip(system.arms, equation.grasp_jacobians, strict=True):
+        condition = np.linalg.cond(jacobian)
+        if not condition <= limit:
+            raise SimulationError(
+                f"the run stopped at t = {t:.6g} s: arm {arm.name!r} approaches a singular configuration "
+                f"(condition number of its grasp Jacobian {condition:.3g} > {limit:g})"
+            )
 
 
 def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
@@ -294,6 +320,8 @@ def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
         closure=np.array([row[2] for row in rows]),
         energy=np.array([row[3] for row in rows]),
         power=np.array([row[4] for row in rows]),
+        work=ys[:, -2].copy(),
+        dissipated=ys[:, -1].copy(),
         method=method,
     )
 
@@ -301,11 +329,11 @@ def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
 def _stiff_jacobian(system: CooperativeSystem, coordinates: _ObjectCoordinates, t: float, y: np.ndarray) -> np.ndarray:
     """Approximate ∂ẏ/∂y: kinematic identities plus the elastic forces through the inertia of eq. (24)."""
     n_pose, dim, n_modes = coordinates.n_pose, system.dim, system.n_modes
-    size = y.size
+    size = y.size  # the last two (work, dissipated) do not feed back: zero columns
     jacobian = np.zeros((size, size))
     twist_rows = slice(n_pose, n_pose + dim)
     qe_rows = slice(n_pose + dim, n_pose + dim + n_modes)
-    dqe_rows = slice(n_pose + dim + n_modes, size)
+    dqe_rows = slice(n_pose + dim + n_modes, n_pose + dim + 2 * n_modes)
     if coordinates.planar:
         jacobian[:n_pose, twist_rows] = np.eye(dim)
     else:

@@ -26,8 +26,11 @@ from coopdyn.errors import DynamicsError, KinematicsError, ModelError, StateErro
 
 #: Relative singular-value tolerance for the rank of W_s (classification, null spaces).
 RANK_RTOL = 1e-9
-#: Largest closure residual (m and rad) accepted by the dynamic models.
+#: Largest closure residual (m and rad) accepted by the dynamic models; velocity closure is held to the same
+#: tolerance relative to the state's velocities (m/s, rad/s).
 CLOSURE_TOL = 1e-6
+#: Largest magnitude accepted in any runtime vector (SI units): beyond it the products of the model overflow.
+MAX_MAGNITUDE = 1e12
 
 
 @dataclass(frozen=True)
@@ -316,11 +319,28 @@ class CooperativeSystem:
                     f"{self.name}: the state's loops are not closed (closure residual {residual:.3g} > "
                     f"{CLOSURE_TOL:g}); build states with state_from_object()"
                 )
+            self._check_velocity_closure(state, terms, grasps)
         operational = [
             _operational_terms(t, selection, arm.actuated, arm.name)
             for t, selection, arm in zip(terms, self.selections, self.arms, strict=True)
         ]
         return coupling.system_equation(object_mass, object_bias, self.basis, grasps, self.selections, operational)
+
+    def _check_velocity_closure(self, state: State, terms, grasps: list[coupling.GraspKinematics]) -> None:
+        """Eq. (14) at ``state``: every arm's grasp twist ``L_iᵀ J_i q̇_i`` equals the object's ``L_iᵀ G_i ν``."""
+        nu = np.concatenate((state.twist, state.dqe))
+        for arm, sl, t, grasp, selection in zip(
+            self.arms, self._joint_slices, terms, grasps, self.selections, strict=True
+        ):
+            arm_twist = selection.T @ (t.J @ state.dq[sl])
+            object_twist = selection.T @ (grasp.grasp_map @ nu)
+            residual = float(np.max(np.abs(arm_twist - object_twist)))
+            scale = 1.0 + float(np.max(np.abs(object_twist)))
+            if not residual <= CLOSURE_TOL * scale:
+                raise StateError(
+                    f"{self.name}: arm {arm.name!r}: the state's joint velocities do not match the object's twist "
+                    f"(eq. (14) residual {residual:.3g}); build states with state_from_object()"
+                )
 
     def Ws(self, state: State) -> np.ndarray:
         """System Jacobian W_s ((dim + N) × a) of eqs. (19)–(20) at ``state``."""
@@ -706,6 +726,10 @@ def _finite_vector(label: str, value, size: int, error: type[Exception] = ModelE
         raise error(f"{label}: expected shape ({size},), got shape {array.shape}")
     if not _all_finite(array):
         raise error(f"{label}: must be finite, got {array.tolist()}")
+    if array.size and float(np.max(np.abs(array))) > MAX_MAGNITUDE:
+        raise error(
+            f"{label}: implausibly large value {float(np.max(np.abs(array))):.3g} (limit {MAX_MAGNITUDE:g}, SI units)"
+        )
     return array.copy() if copy else array
 
 

@@ -215,7 +215,9 @@ def test_simulation_reuses_the_equation_of_the_last_right_hand_side(systems):
     moved[0] += 1e-6
     fresh = coordinates.equation_at(0.0, moved)
     assert fresh is not equation
-    expected = system.equation(coordinates.state(moved), check=False)
+    pose_coordinates, twist, qe, dqe = coordinates.split(moved)
+    closed = system.state_from_object(coordinates.pose(pose_coordinates), twist, qe, dqe, q_guess=state.q)
+    expected = system.equation(closed, check=False)
     np.testing.assert_allclose(fresh.mass, expected.mass, rtol=1e-12)
     with pytest.raises(coopdyn.SimulationError, match="non-finite"):
         coordinates.closed(0.0, np.full_like(y, np.nan))

@@ -267,3 +267,19 @@ def test_bad_runtime_inputs_name_the_argument(systems):
     far[:2, 3] = [5.0, 5.0]
     with pytest.raises(coopdyn.KinematicsError, match="residual"):
         system.state_from_object(far)
+
+
+def test_inconsistent_velocities_are_refused(systems):
+    system = systems["articulated"]
+    state = system.initial_state()
+    moving = system.state_from_object(state.pose, [0.1, 0.0, 0.2], q_guess=state.q)
+    wrong = coopdyn.State(moving.q, moving.dq * 1.01, moving.pose, moving.twist, moving.qe, moving.dqe)
+    with pytest.raises(coopdyn.StateError, match=r"eq\. \(14\) residual"):
+        system.direct_dynamics(wrong, np.zeros(system.n_actuated))
+    system.direct_dynamics(moving, np.zeros(system.n_actuated))  # the consistent one is accepted
+
+
+def test_implausibly_large_inputs_are_refused(systems):
+    system = systems["rigid"]
+    with pytest.raises(coopdyn.StateError, match="implausibly large"):
+        system.direct_dynamics(system.initial_state(), np.full(6, 1e300))
