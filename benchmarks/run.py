@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.append(str(ROOT))  # after PYTHONPATH, so that another checkout of coopdyn can be timed
 
 import coopdyn  # noqa: E402
-from coopdyn import control  # noqa: E402
+from coopdyn import control, validation  # noqa: E402
 from coopdyn.config import load  # noqa: E402
 from coopdyn.robots import robot_urdf  # noqa: E402
 
@@ -138,15 +138,6 @@ def per_call(repeat: int) -> str:
 # ------------------------------------------------------------------------------------ constraintDynamics
 
 
-def _prefixed(model: pin.Model, prefix: str) -> pin.Model:
-    out = pin.Model(model)
-    for j in range(1, out.njoints):
-        out.names[j] = prefix + out.names[j]
-    for frame in out.frames:
-        frame.name = prefix + frame.name
-    return out
-
-
 def _rotation(axis, angle) -> np.ndarray:
     axis = np.asarray(axis, dtype=float)
     return pin.exp3(angle * axis / np.linalg.norm(axis))
@@ -190,29 +181,9 @@ def ur5_pair_scene():
     tau = 20.0 * rng.standard_normal(12)
 
     # Pinocchio: the box on a free flyer, both arms appended at their bases, welded to it by CONTACT_6D.
-    model = pin.Model()
-    box_joint = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "box")
-    model.appendBodyToJoint(box_joint, pin.Inertia(mass, com, inertia), pin.SE3.Identity())
-    ur5 = pin.buildModelFromUrdf(str(urdf))
-    for i, arm in enumerate((arm1, arm2)):
-        model = pin.appendModel(model, _prefixed(ur5, f"arm{i}_"), 0, pin.SE3(arm.base))
-    model.gravity = pin.Motion(np.concatenate([gravity, np.zeros(3)]))
-    cmodels, slices = [], []
-    for i, grasp in enumerate(grasps):
-        frame = model.frames[model.getFrameId(f"arm{i}_tool0")]
-        joint = model.joints[frame.parentJoint]
-        slices.append(slice(joint.idx_v - 5, joint.idx_v + 1))
-        cmodels.append(
-            pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_6D,
-                model,
-                frame.parentJoint,
-                frame.placement,
-                box_joint,
-                pin.SE3(grasp),
-                pin.ReferenceFrame.LOCAL,
-            )
-        )
+    model, _, slices, cmodels = validation.pinocchio_closed_loop_model(
+        pin.JointModelFreeFlyer(), pin.Inertia(mass, com, inertia), [arm1, arm2], grasps, gravity
+    )
     R = state.pose[:3, :3]
     v_local, w_local = R.T @ state.twist[:3], R.T @ state.twist[3:]
     q = np.concatenate([pin.SE3ToXYZQUAT(pin.SE3(state.pose)), *system.split_joints(state.q)])

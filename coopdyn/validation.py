@@ -678,3 +678,54 @@ def state_at(system, trajectory, index: int):
         qe=trajectory.qe[index],
         dqe=trajectory.dqe[index],
     )
+
+
+# ------------------------------------------------------------------------- Pinocchio's own closed-loop solver
+
+
+def prefixed_model(model: pin.Model, prefix: str) -> pin.Model:
+    """Copy of ``model`` with every joint and frame name prefixed (``pin.appendModel`` rejects clashing names)."""
+    out = pin.Model(model)
+    for j in range(1, out.njoints):
+        out.names[j] = prefix + out.names[j]
+    for frame in out.frames:
+        frame.name = prefix + frame.name
+    return out
+
+
+def pinocchio_closed_loop_model(box_joint, box_inertia: pin.Inertia, arms, grasps, gravity):
+    """The same closed chain as one Pinocchio model: a rigid box + every arm, welded by ``CONTACT_6D`` constraints.
+
+    Args:
+        box_joint: the box's joint model (e.g. ``pin.JointModelFreeFlyer()`` or a planar joint).
+        box_inertia: ``pin.Inertia`` of the box in its joint frame.
+        arms: objects with ``.model``, ``.base`` (4, 4) and ``.ee_frame`` (e.g. :class:`coopdyn.Arm`).
+        grasps: per arm, the 4×4 grasp frame in the box frame.
+        gravity: (3,) world gravity.
+    Returns:
+        ``(model, box joint id, per-arm v slices, constraint models)`` for ``pin.constraintDynamics``.
+    """
+    model = pin.Model()
+    jbox = model.addJoint(0, box_joint, pin.SE3.Identity(), "box")
+    model.appendBodyToJoint(jbox, box_inertia, pin.SE3.Identity())
+    model.addBodyFrame("box_body", jbox, pin.SE3.Identity(), 0)
+    for i, arm in enumerate(arms):
+        model = pin.appendModel(model, prefixed_model(arm.model, f"arm{i}_"), 0, pin.SE3(arm.base))
+    model.gravity = pin.Motion(np.concatenate([gravity, np.zeros(3)]))
+    slices, cmodels = [], []
+    for i, (arm, grasp) in enumerate(zip(arms, grasps, strict=True)):
+        frame = model.frames[model.getFrameId(f"arm{i}_{arm.ee_frame}")]
+        joint = model.joints[frame.parentJoint]
+        slices.append(slice(joint.idx_v - arm.model.nv + 1, joint.idx_v + 1))
+        cmodels.append(
+            pin.RigidConstraintModel(
+                pin.ContactType.CONTACT_6D,
+                model,
+                frame.parentJoint,
+                frame.placement,
+                jbox,
+                pin.SE3(grasp),
+                pin.ReferenceFrame.LOCAL,
+            )
+        )
+    return model, jbox, slices, cmodels

@@ -87,47 +87,6 @@ def _rot(axis, angle) -> np.ndarray:
     return pin.exp3(angle * axis / np.linalg.norm(axis))
 
 
-def _prefixed(model: pin.Model, prefix: str) -> pin.Model:
-    """Copy of ``model`` with every joint and frame name prefixed (appendModel rejects clashing names)."""
-    out = pin.Model(model)
-    for j in range(1, out.njoints):
-        out.names[j] = prefix + out.names[j]
-    for f in out.frames:
-        f.name = prefix + f.name
-    return out
-
-
-def _closed_loop_model(box_joint, box_inertia: pin.Inertia, arms, grasps, gravity):
-    """Pinocchio model: the box (on ``box_joint``) + every arm appended at its base, welded by CONTACT_6D.
-
-    Returns model, box joint id, list of arm v-slices, constraint models.
-    """
-    model = pin.Model()
-    jbox = model.addJoint(0, box_joint, pin.SE3.Identity(), "box")
-    model.appendBodyToJoint(jbox, box_inertia, pin.SE3.Identity())
-    model.addBodyFrame("box_body", jbox, pin.SE3.Identity(), 0)
-    for i, arm in enumerate(arms):
-        model = pin.appendModel(model, _prefixed(arm.model, f"arm{i}_"), 0, pin.SE3(arm.base))
-    model.gravity = pin.Motion(np.concatenate([gravity, np.zeros(3)]))
-    slices, cmodels = [], []
-    for i, (arm, G) in enumerate(zip(arms, grasps, strict=True)):
-        frame = model.frames[model.getFrameId(f"arm{i}_{arm.ee_frame}")]
-        joint = model.joints[frame.parentJoint]
-        slices.append(slice(joint.idx_v - arm.model.nv + 1, joint.idx_v + 1))
-        cmodels.append(
-            pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_6D,
-                model,
-                frame.parentJoint,
-                frame.placement,
-                jbox,
-                pin.SE3(G),
-                pin.ReferenceFrame.LOCAL,
-            )
-        )
-    return model, jbox, slices, cmodels
-
-
 def _pinocchio_solve(model, cmodels, q, v, tau, mu=0.0):
     data = model.createData()
     cdatas = [cm.createData() for cm in cmodels]
@@ -197,7 +156,9 @@ def test_ur5_pair_matches_pinocchio_constraint_dynamics(seed):
     assert out["kkt_residual"] < 1e-13
 
     inertia = pin.Inertia(box.mass, box.com, box.inertia)
-    model, _, slices, cmodels = _closed_loop_model(pin.JointModelFreeFlyer(), inertia, arms, grasps, GRAVITY_Z)
+    model, _, slices, cmodels = ref.pinocchio_closed_loop_model(
+        pin.JointModelFreeFlyer(), inertia, arms, grasps, GRAVITY_Z
+    )
     R = pose[:3, :3]
     q = np.concatenate([pin.SE3ToXYZQUAT(pin.SE3(pose)), *qs])
     v_loc, w_loc = R.T @ twist[:3], R.T @ twist[3:]
@@ -321,7 +282,9 @@ def test_planar_3r_matches_pinocchio_constraint_dynamics(seed):
     # Pinocchio: box on a planar joint (q = [x, y, cos θ, sin θ], v = [vx, vy, ω] body axes), 6-D welds whose
     # out-of-plane rows vanish identically (redundant): the proximal solver handles them.
     inertia = pin.Inertia(box.mass, box.com, box.inertia)
-    model, _, slices, cmodels = _closed_loop_model(pin.JointModelPlanar(), inertia, arms, PLANAR_GRASPS, GRAVITY_Y)
+    model, _, slices, cmodels = ref.pinocchio_closed_loop_model(
+        pin.JointModelPlanar(), inertia, arms, PLANAR_GRASPS, GRAVITY_Y
+    )
     R = pose[:3, :3]
     v_loc = R.T @ twist[:3]
     q = np.concatenate([[pose[0, 3], pose[1, 3], np.cos(theta), np.sin(theta)], *qs])
