@@ -283,3 +283,44 @@ def test_implausibly_large_inputs_are_refused(systems):
     system = systems["rigid"]
     with pytest.raises(coopdyn.StateError, match="implausibly large"):
         system.direct_dynamics(system.initial_state(), np.full(6, 1e300))
+
+
+def test_spatial_ur5_beam_matches_reference_and_round_trips():
+    """Two UR5 (example-robot-data) welded to a 3-D beam: the model equals the reference in the same 20 modes."""
+    system = load(CASES / "spatial_ur5_beam.toml")
+    assert system.classify() == "flexible"
+    assert system.Ws(system.initial_state()).shape == (26, 12)
+    rng = np.random.default_rng(11)
+    initial = system.initial_state()
+    omegas = 2 * np.pi * np.asarray(system.object.frequencies_hz)
+    state = system.state_from_object(
+        initial.pose, 0.2 * rng.standard_normal(6), 1e-5 * omegas[0] / omegas, 1e-3 * rng.standard_normal(20), initial.q
+    )
+    tau = 10.0 * rng.standard_normal(system.n_actuated)
+    model = system.direct_solution(state, tau)
+    result = validation.closed_chain_accelerations(
+        system.arms,
+        system.split_joints(state.q),
+        system.split_joints(state.dq),
+        system.split_joints(system.full_torques(tau)),
+        system.object,
+        state.pose,
+        state.twist,
+        state.qe,
+        state.dqe,
+        system.grasps,
+        system.selections,
+        system.gravity,
+        motion="spatial",
+        grasp_phi=system.grasp_modes,
+    )
+    assert relative(model.dtwist, result["dtwist6"]) < 1e-9
+    assert relative(model.ddqe, result["ddqe"]) < 1e-9
+    # 12 actuators for 6 rigid DOF: the object acceleration can be imposed (flexible class, two-step inverse).
+    # At rest and at the static sag the round trip holds to 1.2e-10; at the random moving state above the elastic
+    # forces K q_e are ~1e4 times the accelerations and eq. (24)'s conditioning (~1e9) limits it to ~4e-7.
+    sagging, _ = control.static_equilibrium(system, initial.pose)
+    for rest in (initial, sagging):
+        dtwist = rng.standard_normal(6)
+        back, _ = system.direct_dynamics(rest, system.inverse_dynamics(rest, dtwist))
+        assert np.max(np.abs(back - dtwist)) < 1e-9
