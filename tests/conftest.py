@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 import coopdyn
+
+# CI runs the property tests on a fixed, reproducible set of examples (a red CI must be reproducible); local runs
+# explore new random examples every time.
+settings.register_profile("ci", derandomize=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = ROOT / "models" / "cases"
