@@ -58,6 +58,8 @@ def _parser() -> argparse.ArgumentParser:
         "--tau", default="gravity", help="'gravity' (static-equilibrium torques) or a CSV with columns t, tau_0, ..."
     )
     sim.add_argument("--out", type=Path, default=Path("out"), help="output directory (default ./out)")
+    sim.add_argument("--rtol", type=float, default=1e-8, help="integrator relative tolerance (default 1e-8)")
+    sim.add_argument("--atol", type=float, default=1e-10, help="integrator absolute tolerance (default 1e-10)")
     sim.set_defaults(handler=_simulate)
 
     rep = commands.add_parser("reproduce", help="reproduce the paper's three cases: figures and summary.md")
@@ -187,7 +189,7 @@ def _simulate(args) -> int:
         def tau_fn(t, current):
             return np.array([np.interp(t, times, torques[:, j]) for j in range(torques.shape[1])])
 
-    trajectory = simulate(system, state, tau_fn, args.t_final, args.dt)
+    trajectory = simulate(system, state, tau_fn, args.t_final, args.dt, rtol=args.rtol, atol=args.atol)
     args.out.mkdir(parents=True, exist_ok=True)
     trajectory.to_csv(args.out / "trajectory.csv")
     figure = _trajectory_figure(system, trajectory, args.out / "trajectory.png")
