@@ -85,24 +85,9 @@ def test_flexible_case_matches_reference_in_its_own_modes(systems):
     state = random_state(system, rng)
     tau = 20.0 * rng.standard_normal(system.n_actuated)
     model = system.direct_solution(state, tau)
-    result = validation.closed_chain_accelerations(
-        system.arms,
-        system.split_joints(state.q),
-        system.split_joints(state.dq),
-        system.split_joints(system.full_torques(tau)),
-        system.object,
-        state.pose,
-        system.basis @ state.twist,
-        state.qe,
-        state.dqe,
-        system.grasps,
-        system.selections,
-        system.gravity,
-        motion="planar",
-        grasp_phi=system.grasp_modes,
-    )
-    assert relative(model.dtwist, system.basis.T @ result["dtwist6"]) < 1e-9
-    assert relative(model.ddqe, result["ddqe"]) < 1e-9
+    result = validation.reference_solution(system, state, tau)
+    assert relative(model.dtwist, result.dtwist) < 1e-9
+    assert relative(model.ddqe, result.ddqe) < 1e-9
 
 
 def test_classification_and_shapes(systems):
@@ -298,24 +283,9 @@ def test_spatial_ur5_beam_matches_reference_and_round_trips():
     )
     tau = 10.0 * rng.standard_normal(system.n_actuated)
     model = system.direct_solution(state, tau)
-    result = validation.closed_chain_accelerations(
-        system.arms,
-        system.split_joints(state.q),
-        system.split_joints(state.dq),
-        system.split_joints(system.full_torques(tau)),
-        system.object,
-        state.pose,
-        state.twist,
-        state.qe,
-        state.dqe,
-        system.grasps,
-        system.selections,
-        system.gravity,
-        motion="spatial",
-        grasp_phi=system.grasp_modes,
-    )
-    assert relative(model.dtwist, result["dtwist6"]) < 1e-9
-    assert relative(model.ddqe, result["ddqe"]) < 1e-9
+    result = validation.reference_solution(system, state, tau)
+    assert relative(model.dtwist, result.dtwist) < 1e-9
+    assert relative(model.ddqe, result.ddqe) < 1e-9
     # 12 actuators for 6 rigid DOF: the object acceleration can be imposed (flexible class, two-step inverse).
     # At rest and at the static sag the round trip holds to 1.2e-10; at the random moving state above the elastic
     # forces K q_e are ~1e4 times the accelerations and eq. (24)'s conditioning (~1e9) limits it to ~4e-7.
