@@ -28,10 +28,9 @@ import pinocchio as pin
 import scipy.linalg
 
 from coopdyn.errors import DynamicsError
+from coopdyn.objects import PLANAR_AXES
 
 _POTRF, _POTRS = scipy.linalg.lapack.get_lapack_funcs(("potrf", "potrs"), (np.empty((1, 1)),))
-
-_PLANAR_AXES = (0, 1, 5)
 
 
 def motion_basis(motion: str) -> np.ndarray:
@@ -39,7 +38,7 @@ def motion_basis(motion: str) -> np.ndarray:
     if motion == "spatial":
         return np.eye(6)
     if motion == "planar":
-        return np.eye(6)[:, _PLANAR_AXES]
+        return np.eye(6)[:, PLANAR_AXES]
     raise ValueError(f"motion must be 'planar' or 'spatial', got {motion!r}")
 
 

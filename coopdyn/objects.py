@@ -650,8 +650,6 @@ class BeamObject(ModalBody):
         offset = x - on_axis
         return np.vstack([Nd[0] - skew(offset) @ Nr[0], Nr[0]])
 
-    nodal_modes_at = nodal_displacement
-
     def modes_at(self, point: npt.ArrayLike) -> np.ndarray:
         """Φ(i) = [Φ_d; Φ_r] (6, N) at the material point ``point`` (3,) of p (eqs. (4)–(6))."""
         return self.nodal_displacement(point) @ self.modal_matrix

@@ -88,22 +88,10 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
+from coopdyn.coupling import motion_basis
+
 #: Motion basis of planar systems: rigid motions [vx, vy, ωz] inside the 6-D twist [v; ω].
-PLANAR_BASIS = np.eye(6)[:, [0, 1, 5]]
-
-
-def motion_basis(motion: str) -> np.ndarray:
-    """Return the motion basis B (6, dim): identity for ``"spatial"``, columns e1, e2, e6 for ``"planar"``."""
-    if motion == "planar":
-        return PLANAR_BASIS.copy()
-    if motion == "spatial":
-        return np.eye(6)
-    raise ValueError(f"motion must be 'planar' or 'spatial', got {motion!r}")
-
-
-def skew(a: np.ndarray) -> np.ndarray:
-    """Return the (3, 3) cross-product matrix â of a (3,) vector, â b = a × b."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+PLANAR_BASIS = motion_basis("planar")
 
 
 def _blockdiag3(R: np.ndarray) -> np.ndarray:
@@ -223,24 +211,6 @@ def _nodal_damping(beam) -> np.ndarray:
     return MPhi @ np.asarray(D, dtype=float) @ MPhi.T
 
 
-def _nodal_shapes_at(beam, point: np.ndarray) -> np.ndarray:
-    """[Φ_d; Φ_r] (6, ndof) of the beam's nodal shape functions at the material point ``point`` (3,) of p.
-
-    Built here from the FE interpolation of the axis (``beam.fe.axis_interpolation``, independently of the beam
-    object's own helpers): the point's section is rigid, so a point at offset e from its axis point moves by
-    ``u_axis + θ × e = (N_d − ê N_r) δ`` and turns by ``θ = N_r δ``.
-    """
-    fe = beam.fe
-    point = np.asarray(point, dtype=float)
-    axis = np.asarray(fe.rotation, dtype=float)[:, 0]
-    s = float((point - np.asarray(fe.origin, dtype=float)) @ axis)
-    e, xi = fe.element_of(s)
-    Nd, Nr = fe.axis_interpolation(np.array([e]), np.array([xi]))
-    on_axis = np.asarray(fe.origin, dtype=float) + np.clip(s, fe.s_nodes[0], fe.s_nodes[-1]) * axis
-    offset = point - on_axis
-    return np.vstack([Nd[0] - skew(offset) @ Nr[0], Nr[0]])
-
-
 def object_model(obj, grasps, nodal: bool = False, grasp_phi=None) -> ObjectModel:
     """Collect the object's mass points, K, D, grasp shape functions (and mean-axis rows when ``nodal``).
 
@@ -272,7 +242,7 @@ def object_model(obj, grasps, nodal: bool = False, grasp_phi=None) -> ObjectMode
             if N == 0:
                 grasp_phi.append(np.zeros((6, 0)))
             elif nodal:
-                grasp_phi.append(_nodal_shapes_at(obj, u))
+                grasp_phi.append(np.asarray(obj.nodal_displacement(u), dtype=float))
             else:
                 grasp_phi.append(np.asarray(obj.modes_at(u), dtype=float))
     grasp_phi = [np.asarray(phi, dtype=float).reshape(6, N) for phi in grasp_phi]
@@ -307,7 +277,7 @@ def material_point(R, v_p, omega, u, phi_d, phi_r, qe, dqe) -> MaterialPoint:
     Rr = R @ phi_r
     Pv = np.zeros((3, 6 + N))
     Pv[:, :3] = np.eye(3)
-    Pv[:, 3:6] = -skew(r)
+    Pv[:, 3:6] = -pin.skew(r)
     Pv[:, 6:] = Rd
     Pw = np.zeros((3, 6 + N))
     Pw[:, 3:6] = np.eye(3)

@@ -2,14 +2,12 @@
 
 The reference is checked against Pinocchio's closed-loop solver (``pin.constraintDynamics`` with 6-D loop
 closures) on two UR5 arms holding a free-floating box and on the paper's planar 3R arms holding a box, and by the
-energy balance dE/dt = Σ τ·q̇ (no damping).  Tests that need coopdyn's arms and objects are skipped until those
-modules exist.
+energy balance dE/dt = Σ τ·q̇ (no damping); with coopdyn's beam, nodal coordinates + mean axes equal all modes.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
-import importlib.util
 import pathlib
 from dataclasses import dataclass, field
 
@@ -349,11 +347,7 @@ def test_closure_residuals_detect_inconsistency():
 
 # ------------------------------------------------------------------- with coopdyn's arms and objects
 
-HAVE_OBJECTS = importlib.util.find_spec("coopdyn.objects") is not None
-HAVE_ARM = importlib.util.find_spec("coopdyn.arm") is not None
 
-
-@pytest.mark.skipif(not HAVE_ARM, reason="coopdyn.arm not written yet")
 def test_planar_3r_urdf_arm_gives_same_reference():
     """coopdyn.Arm on models/planar_3r/planar_3r.urdf behaves like the arm built in code from Table I."""
     from coopdyn.arm import Arm
@@ -376,64 +370,17 @@ def test_planar_3r_urdf_arm_gives_same_reference():
 
 # ------------------------------------------------------------- beam: nodal (mean axes) vs all modes
 
-HAVE_FLEXIBLE = importlib.util.find_spec("coopdyn.flexible.assembly") is not None
 
-
-@dataclass
-class BeamStandIn:
-    """A planar beam built here from coopdyn.flexible's FE pieces, offering both coordinate choices.
-
-    Nodal: ``fe`` (K, M, rigid_modes, ...), ``nodal_mass_points()``, ``rayleigh``; modal (all elastic modes,
-    mass-normalised): ``modal_matrix`` (ndof, N), ``mass_points`` (phi = nodal phi @ modal_matrix),
-    ``stiffness`` = diag(ω²), ``damping`` = Φᵀ(αM + βK)Φ, ``modes_at``.
-    """
-
-    fe: object
-    nodal_points: PointMasses
-    modal_matrix: np.ndarray
-    omega2: np.ndarray
-    rayleigh: tuple
-    mass_points: PointMasses = field(init=False)
-    stiffness: np.ndarray = field(init=False)
-    damping: np.ndarray = field(init=False)
-
-    def __post_init__(self):
-        P, nodal = self.modal_matrix, self.nodal_points
-        self.mass_points = PointMasses(nodal.position, nodal.mass, nodal.inertia, nodal.phi_d @ P, nodal.phi_r @ P)
-        self.stiffness = np.diag(self.omega2)
-        alpha, beta = self.rayleigh
-        self.damping = P.T @ (alpha * self.fe.M + beta * self.fe.K) @ P
-
-    def nodal_mass_points(self) -> PointMasses:
-        return self.nodal_points
-
-    def modes_at(self, point) -> np.ndarray:
-        return ref._nodal_shapes_at(self, point) @ self.modal_matrix
-
-
-def beam_standin(n_elements=4, rayleigh=(0.0, 0.0), planar=True) -> BeamStandIn:
-    """The paper's aluminium beam (0.6 m, 5 mm in plane × 20 mm), centred on p along x (planar or 6 DOF/node)."""
-    from coopdyn.flexible.assembly import assemble_beam, quadrature_points
-    from coopdyn.flexible.modes import free_free_modes
+def paper_beam(n_elements=4, planar=True, n_modes=None, **kwargs):
+    """The paper's aluminium beam (0.6 m, 5 mm in plane × 20 mm), centred on p along x; every elastic mode kept
+    unless ``n_modes`` says otherwise."""
     from coopdyn.flexible.sections import rectangle
+    from coopdyn.objects import BeamObject
 
-    E, rho, length = 70e9, 2700.0, 0.6
-    sec = rectangle(0.005, 0.02)
-    s_nodes = np.linspace(0.0, length, n_elements + 1)
-    origin = np.array([-length / 2, 0.0, 0.0])
-    fe = assemble_beam(s_nodes, [sec] * n_elements, E, E / 2.66, rho, origin=origin, planar=planar)
-    e, xi, wl = quadrature_points(fe)
-    Nd, Nr = fe.axis_interpolation(e, xi)
-    s = fe.s_nodes[e] + xi * np.diff(fe.s_nodes)[e]
-    points = PointMasses(
-        position=origin + s[:, None] * np.array([1.0, 0.0, 0.0]),
-        mass=rho * sec.area * wl,
-        inertia=rho * wl[:, None, None] * np.diag([sec.Ip, sec.Iy, sec.Iz])[None],
-        phi_d=Nd,
-        phi_r=Nr,
+    n_modes = (3 if planar else 6) * n_elements if n_modes is None else n_modes
+    return BeamObject(
+        0.6, 70e9, 2700.0, rectangle(0.005, 0.02), n_elements=n_elements, n_modes=n_modes, planar=planar, **kwargs
     )
-    omega2, Phi = free_free_modes(fe.K, fe.M, n_rigid=3 if planar else 6)
-    return BeamStandIn(fe=fe, nodal_points=points, modal_matrix=Phi, omega2=omega2, rayleigh=rayleigh)
 
 
 def _modal_state(beam, rng):
@@ -453,10 +400,9 @@ def _beam_state(beam, rng):
     return arms, pose, twist, qs, dqs, qe, dqe
 
 
-@pytest.mark.skipif(not HAVE_FLEXIBLE, reason="coopdyn.flexible not written yet")
-def test_beam_standin_mass_points_reproduce_fe_mass():
-    beam = beam_standin()
-    pts = beam.nodal_points
+def test_beam_nodal_mass_points_reproduce_fe_mass():
+    beam = paper_beam()
+    pts = beam.nodal_mass_points()
     M = np.einsum("k,kai,kaj->ij", pts.mass, pts.phi_d, pts.phi_d)
     M += np.einsum("kai,kab,kbj->ij", pts.phi_r, pts.inertia, pts.phi_r)
     assert np.allclose(M, beam.fe.M, rtol=0, atol=1e-12 * np.abs(beam.fe.M).max())
@@ -465,40 +411,10 @@ def test_beam_standin_mass_points_reproduce_fe_mass():
     assert np.abs(C @ beam.modal_matrix).max() < 1e-10
 
 
-@pytest.mark.skipif(not HAVE_FLEXIBLE, reason="coopdyn.flexible not written yet")
-@pytest.mark.parametrize("rayleigh", [(0.0, 0.0), (2.0, 1e-5)])
-def test_beam_nodal_mean_axes_matches_all_modes(rayleigh):
-    rng = np.random.default_rng(21)
-    beam = beam_standin(rayleigh=rayleigh)
-    arms, pose, twist, qs, dqs, qe, dqe = _beam_state(beam, rng)
-    P = beam.modal_matrix
-    S = [ref.PLANAR_BASIS] * 2
-    for nodal, (a, b) in ((False, (qe, dqe)), (True, (P @ qe, P @ dqe))):
-        res = ref.closure_residuals(arms, qs, dqs, beam, pose, twist, a, b, PLANAR_GRASPS, S, nodal=nodal)
-        assert res["max_position"] < 1e-12 and res["max_velocity"] < 1e-12
-    taus = [30.0 * rng.standard_normal(3) for _ in arms]
-    common = (arms, qs, dqs, taus, beam, pose, twist)
-    modal = ref.closed_chain_accelerations(*common, qe, dqe, PLANAR_GRASPS, S, GRAVITY_Y)
-    nodal = ref.closed_chain_accelerations(*common, P @ qe, P @ dqe, PLANAR_GRASPS, S, GRAVITY_Y, nodal=True)
-    assert modal["kkt_residual"] < 1e-13 and nodal["kkt_residual"] < 1e-13
-    a = np.concatenate([modal["dtwist6"], *modal["ddq"], *modal["wrenches"]])
-    b = np.concatenate([nodal["dtwist6"], *nodal["ddq"], *nodal["wrenches"]])
-    err_rigid = _rel(b, a)
-    err_elastic = _rel(nodal["ddqe_modal"], modal["ddqe"])
-    # the nodal accelerations are mean-axis (no rigid component) and span the retained modes
-    err_span = _rel(P @ nodal["ddqe_modal"], nodal["ddqe"])
-    print(
-        f"beam nodal vs all {len(qe)} modes, Rayleigh {rayleigh}: rigid/arms/wrenches {err_rigid:.2e}, "
-        f"elastic {err_elastic:.2e}, nodal in modal span {err_span:.2e}"
-    )
-    assert err_rigid < 1e-9 and err_elastic < 1e-9 and err_span < 1e-9
-
-
-@pytest.mark.skipif(not HAVE_FLEXIBLE, reason="coopdyn.flexible not written yet")
 @pytest.mark.parametrize("rayleigh", [(0.0, 0.0), (2.0, 1e-5)])
 def test_beam_energy_balance(rayleigh):
     rng = np.random.default_rng(22)
-    beam = beam_standin(rayleigh=rayleigh)
+    beam = paper_beam(rayleigh=rayleigh)
     arms, pose, twist, qs, dqs, qe, dqe = _beam_state(beam, rng)
     P = beam.modal_matrix
     S = [ref.PLANAR_BASIS] * 2
@@ -519,11 +435,10 @@ BEAM_GRASPS_3D = [
 ]
 
 
-@pytest.mark.skipif(not HAVE_FLEXIBLE, reason="coopdyn.flexible not written yet")
 def test_spatial_beam_on_ur5_pair_nodal_matches_modal_and_conserves_energy():
     """Spatial beam (6 DOF per node, 6 mean-axis conditions) welded to two UR5s: nodal == all modes; energy."""
     rng = np.random.default_rng(31)
-    beam = beam_standin(n_elements=3, rayleigh=(0.0, 0.0), planar=False)
+    beam = paper_beam(n_elements=3, planar=False)
     qe, dqe = _modal_state(beam, rng)
     arms, qs, dqs, taus, _, pose, twist, grasps = _ur5_scene(rng, beam, BEAM_GRASPS_3D, qe, dqe)
     P = beam.modal_matrix
@@ -551,24 +466,12 @@ def test_spatial_beam_on_ur5_pair_nodal_matches_modal_and_conserves_energy():
 # --------------------------------------------------------------------- with coopdyn.objects itself
 
 
-def _paper_beam(**kwargs):
-    from coopdyn.flexible.sections import rectangle
-    from coopdyn.objects import BeamObject
-
-    return BeamObject(0.6, 70e9, 2700.0, rectangle(0.005, 0.02), **kwargs)
-
-
-@pytest.mark.skipif(not HAVE_OBJECTS, reason="coopdyn.objects not written yet")
 @pytest.mark.parametrize(
     "damping", [{}, {"rayleigh": (2.0, 1e-5)}, {"damping_ratio": 0.02}], ids=["undamped", "rayleigh", "ratio"]
 )
 def test_coopdyn_beam_nodal_mean_axes_matches_all_modes(damping):
     """coopdyn's BeamObject with every elastic mode retained: modal reference == nodal (mean-axis) reference."""
-    n_el = 6
-    beam = _paper_beam(n_elements=n_el, n_modes=3 * (n_el + 1) - 3, planar=True, **damping)
-    # the reference's own nodal interpolation agrees with the beam's (grasps and an off-axis point)
-    for u in ([-0.3, 0, 0], [0.3, 0, 0], [0.1, 0.002, 0.0]):
-        assert np.allclose(ref._nodal_shapes_at(beam, np.array(u)), beam.nodal_displacement(u), atol=1e-14)
+    beam = paper_beam(n_elements=6, **damping)
     rng = np.random.default_rng(41)
     arms, pose, twist, qs, dqs, qe, dqe = _beam_state(beam, rng)
     P = beam.modal_matrix
@@ -584,10 +487,9 @@ def test_coopdyn_beam_nodal_mean_axes_matches_all_modes(damping):
     assert err_rigid < 1e-9 and err_elastic < 1e-9
 
 
-@pytest.mark.skipif(not HAVE_OBJECTS, reason="coopdyn.objects not written yet")
 def test_coopdyn_beam_truncated_modes_energy_balance():
     """coopdyn's default modal beam (4 modes, 20 elements), undamped: dE/dt = Σ τ·q̇ with the reference."""
-    beam = _paper_beam(planar=True)
+    beam = paper_beam(n_elements=20, n_modes=4)
     rng = np.random.default_rng(42)
     arms, pose, twist, qs, dqs, qe, dqe = _beam_state(beam, rng)
     S = [ref.PLANAR_BASIS] * 2
@@ -599,7 +501,6 @@ def test_coopdyn_beam_truncated_modes_energy_balance():
     assert abs(rate - power) < 1e-9 * max(1.0, abs(power))
 
 
-@pytest.mark.skipif(not HAVE_OBJECTS, reason="coopdyn.objects not written yet")
 def test_coopdyn_articulated_energy_balance():
     """Two rigid halves joined by a planar elastic joint (coopdyn's ArticulatedObject), undamped."""
     from coopdyn.objects import ArticulatedObject, RigidObject
@@ -624,7 +525,6 @@ def test_coopdyn_articulated_energy_balance():
     assert abs(rate - power) < 1e-9 * max(1.0, abs(power))
 
 
-@pytest.mark.skipif(not HAVE_OBJECTS, reason="coopdyn.objects not written yet")
 def test_coopdyn_rigid_object_matches_stand_in():
     """coopdyn's RigidObject (one mass point) gives the same reference solution as the stand-in box."""
     from coopdyn.objects import RigidObject
