@@ -617,26 +617,35 @@ class Arm:
         return self._terms(self._vector(q, "q"), self._vector(dq, "dq"))
 
     def _terms(self, q: np.ndarray, dq: np.ndarray) -> ArmTerms:
-        """:meth:`terms` for already checked float ``(nv,)`` vectors (the hot path).
+        """:meth:`terms` for already checked float ``(nv,)`` vectors."""
+        A, c, drift, J, pose = self._joint_space(q, dq, full=True)
+        _read_only(A, c, J, drift, pose)  # all fresh arrays, none a view of pin.Data
+        return ArmTerms(A=A, c=c, J=J, drift=drift, pose=pose)
+
+    def _joint_space(
+        self, q: np.ndarray, dq: np.ndarray, full: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """The hot path of :meth:`terms`: ``A`` (m, m), ``c`` (m,), ``J̇ q̇`` (6,), and with ``full`` also ``J``
+        (6, m) and the grasp pose (4, 4) (else None for both), world axes, fresh arrays, for checked ``q``, ``dq``.
 
         The Pinocchio calls are the ones the model needs and nothing else: ``forwardKinematics`` at q̈ = 0 (for the
-        drift), ``computeJointJacobians``, ``crba``, ``nonLinearEffects``. (``computeAllTerms`` would save about
-        1 µs but rounds A and c differently in the last bit, which the stiff eq. (24) amplifies by its condition
-        number, ~1e9 for the paper's beam.)
+        drift), ``computeJointJacobians`` (``full`` only: a closed simulation step has J from its inverse
+        kinematics), ``crba``, ``nonLinearEffects``.
         """
         model, data, f = self.model, self.data, self.ee_frame_id
         # J̇ q̇: classical acceleration of the grasp-frame origin at q̈ = 0 (eq. (10)).
         pin.forwardKinematics(model, data, q, dq, self._zero)
-        pin.updateFramePlacement(model, data, f)
-        pose = self._base @ data.oMf[f].homogeneous
         drift = self._R6 @ pin.getFrameClassicalAcceleration(model, data, f, _LWA).vector
-        pin.computeJointJacobians(model, data, q)
-        J = self._R6 @ pin.getFrameJacobian(model, data, f, _LWA)
+        J = pose = None
+        if full:
+            pin.updateFramePlacement(model, data, f)
+            pose = self._base @ data.oMf[f].homogeneous
+            pin.computeJointJacobians(model, data, q)
+            J = self._R6 @ pin.getFrameJacobian(model, data, f, _LWA)
         A = pin.crba(model, data, q).copy()
         np.copyto(A, A.T, where=self._lower)  # CRBA fills the upper triangle
         c = pin.nonLinearEffects(model, data, q, dq).copy()
-        _read_only(A, c, J, drift, pose)  # all fresh arrays, none a view of pin.Data
-        return ArmTerms(A=A, c=c, J=J, drift=drift, pose=pose)
+        return A, c, drift, J, pose
 
     def operational_terms(self, terms: ArmTerms, selection: str | np.ndarray) -> OperationalTerms:
         """:func:`operational_terms` of this arm (its actuated joints and name)."""

@@ -3,16 +3,28 @@
 Pure functions of arrays. Everything is computed in 6-D world coordinates and projected onto the system's motion
 subspace with the motion basis ``B`` (6 × dim): the identity for spatial systems, the columns ``e1, e2, e6``
 (vx, vy, ωz) for planar ones. The object's generalized velocity is ``ν = [V_p; q̇_e]`` with ``V_p = Bᵀ [v_p; ω_p]``
-(dim + N components); the full 6-D object velocity is ``T ν`` with ``T = blockdiag(B, I_N)``.
+(n = dim + N components); the full 6-D object velocity is ``T ν`` with ``T = blockdiag(B, I_N)``.
+
+The grasps are handled stacked: with ``L = blockdiag(L_1, …, L_n)`` (6n × c, c = Σ c_i) and
+``G = [G_1; …; G_n]`` (6n × n), the selected grasp map is ``G_L = Lᵀ G`` (c × n) — its row block i is
+``(W_i L_i)ᵀ`` — and the arms' grasp Jacobians form ``J_L = blockdiag(L_iᵀ J_i)`` (c × nq, square: non-redundant
+arms). Eq. (14) then reads ``J_L q̇ = G_L ν``, so the arms' joint velocities are ``q̇ = K ν`` with the joint map
+``K = J_L⁻¹ G_L`` (nq × n), and eq. (15) gives ``q̈ = K ν̇ + d`` with ``d = J_L⁻¹ (Lᵀ h − Lᵀ J̇ q̇)``. Eq. (24) is
+the arms' joint-space equations ``A q̈ + c = τ − J_Lᵀ F`` carried to the object by ``K``:
+
+* ``W_iL A_xi W_iLᵀ`` summed over the arms is ``Kᵀ A K`` (``A_x = J_L⁻ᵀ A J_L⁻¹``, eq. (11));
+* ``W_iL (A_xi L_iᵀ h_i + c_xi)`` summed is ``Kᵀ (A d + c)``;
+* ``W_s = [W_iL J̄ᵀ_ai]`` (eqs. (19)–(20)) is ``(S K)ᵀ`` with S the rows of the actuated joints.
 
 Notation (paper → code):
 
 ========================  ====================================================
 ``ⁱS_p`` (6×6)            :func:`screw_transform` of the grasp point's lever arm
-``Φ(i)`` (6×N)            ``modes`` (object frame p), rotated to world axes
-``W_i`` (eq. (17))        ``GraspKinematics.grasp_map.T`` — ``G_i = W_iᵀ``
-``h`` (eq. (15))          ``GraspKinematics.drift``
-``W_pL, W_eL``            rows ``[:dim]`` and ``[dim:]`` of ``SystemEquation.grasp_wrench_maps[i]``
+``Φ(i)`` (6×N)            ``modes[i]`` (object frame p), rotated to world axes
+``W_i`` (eq. (17))        ``GraspKinematics.grasp_maps[i].T`` — ``G_i = W_iᵀ``
+``h`` (eq. (15))          ``GraspKinematics.drifts``
+``W_pL, W_eL``            columns ``[:dim]`` and ``[dim:]`` of ``SystemEquation.grasp_map`` (transposed)
+``A_x``, ``J̄ᵀ_a``         :meth:`SystemEquation.operational_inertia`, :attr:`SystemEquation.actuated_map`
 ``J_p^{-T}, J_e^{-T}``    rows of ``SystemEquation.Ws`` (eqs. (19)–(20))
 eq. (24)                  ``SystemEquation.mass``, ``.bias``, ``.Ws``
 eqs. (27)–(31)            :func:`reduced_rigid_model`
@@ -49,37 +61,42 @@ def screw_transform(lever: np.ndarray) -> np.ndarray:
     return transform
 
 
-@dataclass(frozen=True)
+def block_diagonal_selection(selections: list[np.ndarray]) -> np.ndarray:
+    """``L = blockdiag(L_1, …, L_n)`` (6n × c) from the grasps' selections ``L_i`` (6 × c_i)."""
+    return scipy.linalg.block_diag(*selections)
+
+
+@dataclass(frozen=True, slots=True)
 class GraspKinematics:
-    """Kinematics of the object's material point at grasp i, world axes.
+    """Kinematics of the object's material points at the n grasps, world axes, stacked over the grasps.
 
     Attributes:
-        lever: (3,) vector r_i from p's origin to the (deformed) grasp point.
-        grasp_map: (6, dim + N) ``G_i`` with ``V_i = G_i ν`` (eq. (14)); the grasp matrix block is ``W_i = G_iᵀ``.
-        drift: (6,) ``h_i`` with ``V̇_i = G_i ν̇ + h_i`` (eq. (15)).
+        levers: (n, 3) vectors r_i from p's origin to the (deformed) grasp points.
+        grasp_maps: (n, 6, dim + N) ``G_i`` with ``V_i = G_i ν`` (eq. (14)); the grasp matrix block is ``W_i = G_iᵀ``.
+        drifts: (n, 6) ``h_i`` with ``V̇_i = G_i ν̇ + h_i`` (eq. (15)).
     """
 
-    lever: np.ndarray
-    grasp_map: np.ndarray
-    drift: np.ndarray
+    levers: np.ndarray
+    grasp_maps: np.ndarray
+    drifts: np.ndarray
 
 
 def grasp_kinematics(
     rotation: np.ndarray,
     omega: np.ndarray,
-    point: np.ndarray,
+    points: np.ndarray,
     modes: np.ndarray,
     qe: np.ndarray,
     dqe: np.ndarray,
     basis: np.ndarray,
 ) -> GraspKinematics:
-    """Twist map and acceleration drift of the material point ``point`` of the object.
+    """Twist maps and acceleration drifts of the material points ``points`` of the object.
 
     Args:
         rotation: (3, 3) orientation R of frame p in the world.
         omega: (3,) angular velocity ω_p of frame p, world axes.
-        point: (3,) undeformed position u_i of the grasp point in frame p.
-        modes: (6, N) ``Φ(i) = [Φ_d; Φ_r]`` at that point, frame-p axes.
+        points: (n, 3) undeformed positions u_i of the grasp points in frame p.
+        modes: (n, 6, N) ``Φ(i) = [Φ_d; Φ_r]`` at those points, frame-p axes.
         qe: (N,) elastic coordinates.
         dqe: (N,) their rates.
         basis: (6, dim) motion basis B.
@@ -89,107 +106,130 @@ def grasp_kinematics(
     ``h = [ω × (ω × r) + 2 ω × (R Φ_d q̇_e); ω × (R Φ_r q̇_e)]`` — the centripetal term, the Coriolis term of the
     elastic velocity (one ω × from ṙ, one from the rotating Φ_d), and the rotation of Φ_r with the object.
     """
-    dim, n_modes = basis.shape[1], modes.shape[1]
-    world_modes = np.empty((6, n_modes))
-    world_modes[:3] = rotation @ modes[:3]
-    world_modes[3:] = rotation @ modes[3:]
-    lever = rotation @ (point + modes[:3] @ qe)
-    elastic_velocity = world_modes @ dqe
-    omega_hat = pin.skew(omega)
-    drift = np.empty(6)
-    drift[:3] = omega_hat @ (omega_hat @ lever + 2.0 * elastic_velocity[:3])
-    drift[3:] = omega_hat @ elastic_velocity[3:]
-    grasp_map = np.empty((6, dim + n_modes))
-    # ⁱS_p B = [[B_v − r̂ B_ω], [B_ω]] (screw_transform(lever) @ basis without forming the 6 × 6 transform).
-    grasp_map[:3, :dim] = basis[:3] - pin.skew(lever) @ basis[3:]
-    grasp_map[3:, :dim] = basis[3:]
-    grasp_map[:, dim:] = world_modes
-    return GraspKinematics(lever=lever, grasp_map=grasp_map, drift=drift)
+    n_grasps, _, n_modes = modes.shape
+    dim = basis.shape[1]
+    world_modes = (rotation @ modes.reshape(2 * n_grasps, 3, n_modes)).reshape(n_grasps, 6, n_modes)  # R Φ(i)
+    levers = (points + modes[:, :3] @ qe) @ rotation.T
+    elastic_velocity = world_modes @ dqe  # [R Φ_d q̇_e; R Φ_r q̇_e] per grasp
+    omega_hat_t = pin.skew(omega).T  # rows: x @ ω̂ᵀ = ω × x
+    drifts = np.empty((n_grasps, 6))
+    drifts[:, :3] = (levers @ omega_hat_t + 2.0 * elastic_velocity[:, :3]) @ omega_hat_t
+    drifts[:, 3:] = elastic_velocity[:, 3:] @ omega_hat_t
+    grasp_maps = np.empty((n_grasps, 6, dim + n_modes))
+    # ⁱS_p B = [[B_v − r̂ B_ω], [B_ω]] (screw_transform(lever) @ basis without forming the 6 × 6 transforms).
+    grasp_maps[:, :3, :dim] = basis[:3] - np.array([pin.skew(lever) for lever in levers]) @ basis[3:]
+    grasp_maps[:, 3:, :dim] = basis[3:]
+    grasp_maps[:, :, dim:] = world_modes
+    return GraspKinematics(levers=levers, grasp_maps=grasp_maps, drifts=drifts)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class SystemEquation:
-    """Eq. (24): ``Ws τ = mass ν̇ + bias``, with ``ν̇ = [V̇_p; q̈_e]`` (dim + N).
+    """Eq. (24): ``Ws τ = mass ν̇ + bias``, with ``ν̇ = [V̇_p; q̈_e]`` (n = dim + N), and the joint-space terms it is
+    built from (stacked over the arms in arm order; c = Σ c_i = nq, world axes).
 
     Attributes:
-        mass: (dim + N, dim + N) total inertia of object and arms in the object's coordinates.
-        bias: (dim + N,) velocity, gravity and elastic terms of object and arms.
-        Ws: (dim + N, a) system Jacobian ``[J_p^{-T}; J_e^{-T}]`` (eqs. (19)–(20)).
-        grasp_wrench_maps: per grasp, ``W_i L_i`` (dim + N, c_i): grasp wrench components → object forces (eq. (16)).
-        actuated_maps: per grasp, ``J̄ᵀ_ai`` (c_i, a_i) of eq. (13).
-        operational_inertias: per grasp, ``A_xi`` (c_i, c_i).
-        operational_biases: per grasp, ``c_xi`` (c_i,).
-        selected_drifts: per grasp, ``L_iᵀ h_i`` (c_i,).
+        mass: (n, n) total inertia of object and arms in the object's coordinates (symmetric positive definite).
+        bias: (n,) velocity, gravity and elastic terms of object and arms.
+        Ws: (n, a) system Jacobian ``[J_p^{-T}; J_e^{-T}]`` (eqs. (19)–(20)).
         dim: rigid-body dimension of the object's motion.
-        grasp_jacobians: per grasp, the arm's ``J_Li = L_iᵀ J_i`` (c_i, m_i), world axes.
-        joint_drifts: per grasp, the arm's ``L_iᵀ J̇_i q̇_i`` (c_i,), world axes.
+        grasp_map: (c, n) ``G_L = Lᵀ G``, the selected grasp twists ``L_iᵀ V_i = G_L ν``; row block i is
+            ``(W_i L_i)ᵀ`` (eqs. (14), (16)).
+        grasp_drift: (c,) ``L_iᵀ h_i`` stacked.
+        joint_map: (nq, n) ``K = J_L⁻¹ G_L``: the arms' joint velocities ``q̇ = K ν``.
+        joint_offset: (nq,) ``d = J_L⁻¹ (Lᵀ h − Lᵀ J̇ q̇)``: the arms' joint accelerations ``q̈ = K ν̇ + d``.
+        arm_inertia: (nq, nq) ``blockdiag(A_i)``. arm_bias: (nq,) the arms' ``c_i`` (Coriolis, gravity).
+        grasp_jacobian: (c, nq) ``J_L = blockdiag(L_iᵀ J_i)``. grasp_jacobian_inverse: (nq, c) its inverse.
+        joint_drift: (c,) ``L_iᵀ J̇_i q̇_i`` stacked.
+        actuated: (a,) indices into nq of the actuated joints, in the order of τ.
     """
 
     mass: np.ndarray
     bias: np.ndarray
     Ws: np.ndarray
-    grasp_wrench_maps: tuple[np.ndarray, ...]
-    actuated_maps: tuple[np.ndarray, ...]
-    operational_inertias: tuple[np.ndarray, ...]
-    operational_biases: tuple[np.ndarray, ...]
-    selected_drifts: tuple[np.ndarray, ...]
     dim: int
-    grasp_jacobians: tuple[np.ndarray, ...] = ()
-    joint_drifts: tuple[np.ndarray, ...] = ()
+    grasp_map: np.ndarray
+    grasp_drift: np.ndarray
+    joint_map: np.ndarray
+    joint_offset: np.ndarray
+    arm_inertia: np.ndarray
+    arm_bias: np.ndarray
+    grasp_jacobian: np.ndarray
+    grasp_jacobian_inverse: np.ndarray
+    joint_drift: np.ndarray
+    actuated: np.ndarray
+
+    @property
+    def actuated_map(self) -> np.ndarray:
+        """``J̄ᵀ_a = J_L⁻ᵀ S_aᵀ`` (c, a), block-diagonal over the arms: actuated torques → grasp wrenches (eq. (13))."""
+        return self.grasp_jacobian_inverse.T[:, self.actuated]
+
+    def operational_inertia(self) -> np.ndarray:
+        """``A_x = J_L⁻ᵀ A J_L⁻¹`` (c, c), block-diagonal over the arms: the grasp-space inertias of eq. (11)."""
+        inverse = self.grasp_jacobian_inverse
+        inertia = inverse.T @ self.arm_inertia @ inverse
+        return 0.5 * (inertia + inertia.T)
+
+    def joint_accelerations(self, dnu: np.ndarray) -> np.ndarray:
+        """Eq. (15) solved for the arms: ``q̈ = K ν̇ + d`` (nq,) for ``dnu`` = ν̇ (n,)."""
+        return self.joint_map @ dnu + self.joint_offset
+
+    def grasp_wrenches(self, tau: np.ndarray, dnu: np.ndarray) -> np.ndarray:
+        """Eq. (13) for every arm, stacked (c,): the wrench ``F = J_L⁻ᵀ (S_aᵀ τ − A q̈ − c)`` each arm applies on the
+        object along its selected directions (world axes at its grasp point), for actuated torques ``tau`` (a,) and
+        ``dnu`` = ν̇ (n,)."""
+        joint_torques = -(self.arm_inertia @ self.joint_accelerations(dnu) + self.arm_bias)
+        joint_torques[self.actuated] += tau
+        return self.grasp_jacobian_inverse.T @ joint_torques
 
 
 def system_equation(
     object_mass: np.ndarray,
     object_bias: np.ndarray,
-    basis: np.ndarray,
-    grasps: list[GraspKinematics],
-    selections: list[np.ndarray],
-    operational: list,
+    grasp_map: np.ndarray,
+    grasp_drift: np.ndarray,
+    arm_inertia: np.ndarray,
+    arm_bias: np.ndarray,
+    grasp_jacobian: np.ndarray,
+    grasp_jacobian_inverse: np.ndarray,
+    joint_drift: np.ndarray,
+    actuated: np.ndarray,
+    dim: int,
 ) -> SystemEquation:
-    """Assemble eq. (24) from the object's eq. (8) and each arm's eq. (13).
+    """Assemble eq. (24) from the object's eq. (8) and the arms' joint-space equations (eqs. (10)–(13)).
 
     Args:
-        object_mass: (6 + N, 6 + N) object inertia of eq. (8), world axes at p, generalized velocity [v; ω; q̇_e].
-        object_bias: (6 + N,) its velocity, gravity and elastic terms (``M ν̇ + bias = Σ W_i F_i``).
-        basis: (6, dim) motion basis B.
-        grasps: per grasp, its :class:`GraspKinematics`.
-        selections: per grasp, L_i (6, c_i), world axes.
-        operational: per grasp, the arm's :class:`coopdyn.arm.OperationalTerms` for L_i.
+        object_mass: (n, n) object inertia of eq. (8) on the motion basis, ``Tᵀ M T`` (n = dim + N).
+        object_bias: (n,) its velocity, gravity and elastic terms ``Tᵀ c`` (``M ν̇ + bias = Σ W_i L_i F_i``).
+        grasp_map: (c, n) ``G_L = Lᵀ G``: the grasps' maps (:class:`GraspKinematics`) stacked and selected with
+            ``L = blockdiag(L_i)`` (:func:`block_diagonal_selection`); grasp_drift: (c,) ``Lᵀ h`` likewise.
+        arm_inertia: (nq, nq) ``blockdiag(A_i)``; arm_bias: (nq,) the arms' ``c_i``.
+        grasp_jacobian: (c, nq) ``J_L = blockdiag(L_iᵀ J_i)``, square; grasp_jacobian_inverse: (nq, c) its inverse.
+        joint_drift: (c,) ``L_iᵀ J̇_i q̇_i``.
+        actuated: (a,) indices into nq of the actuated joints.
+        dim: rigid-body dimension of the object's motion.
     """
-    dim = basis.shape[1]
-    n_modes = object_mass.shape[0] - 6
-    # T = blockdiag(B, I_N): object eq. (8) projected on the system's motion subspace.
-    rigid = slice(0, dim)
-    mass = np.empty((dim + n_modes, dim + n_modes))
-    mass[rigid, rigid] = basis.T @ object_mass[:6, :6] @ basis
-    mass[rigid, dim:] = basis.T @ object_mass[:6, 6:]
-    mass[dim:, rigid] = mass[rigid, dim:].T
-    mass[dim:, dim:] = object_mass[6:, 6:]
-    bias = np.concatenate((basis.T @ object_bias[:6], object_bias[6:]))
-    wrench_maps, actuated_maps, inertias, biases, drifts, ws_blocks = [], [], [], [], [], []
-    for grasp, selection, terms in zip(grasps, selections, operational, strict=True):
-        wrench_map = grasp.grasp_map.T @ selection  # W_i L_i, eq. (16)
-        selected_drift = selection.T @ grasp.drift  # L_iᵀ h_i
-        mass += wrench_map @ terms.A_x @ wrench_map.T  # W_L A_x W_Lᵀ, eq. (24)
-        bias += wrench_map @ (terms.A_x @ selected_drift + terms.c_x)  # W_L (A_x h_L + c_x)
-        ws_blocks.append(wrench_map @ terms.J_a_inv_T)  # W_i L_i J_ai^{-T}, eq. (19)
-        wrench_maps.append(wrench_map)
-        actuated_maps.append(terms.J_a_inv_T)
-        inertias.append(terms.A_x)
-        biases.append(terms.c_x)
-        drifts.append(selected_drift)
+    joint_map = grasp_jacobian_inverse @ grasp_map  # K: q̇ = K ν
+    joint_offset = grasp_jacobian_inverse @ (grasp_drift - joint_drift)  # d: q̈ = K ν̇ + d
+    mass = object_mass + joint_map.T @ (arm_inertia @ joint_map)  # Σ W_iL A_xi W_iLᵀ = Kᵀ A K
+    mass += mass.T
+    mass *= 0.5
+    bias = object_bias + joint_map.T @ (arm_inertia @ joint_offset + arm_bias)  # Σ W_iL (A_xi L_iᵀ h_i + c_xi)
     return SystemEquation(
-        mass=0.5 * (mass + mass.T),
+        mass=mass,
         bias=bias,
-        Ws=np.hstack(ws_blocks),
-        grasp_wrench_maps=tuple(wrench_maps),
-        actuated_maps=tuple(actuated_maps),
-        operational_inertias=tuple(inertias),
-        operational_biases=tuple(biases),
-        selected_drifts=tuple(drifts),
+        Ws=joint_map[actuated].T,  # [W_iL J̄ᵀ_ai], eqs. (19)–(20)
         dim=dim,
-        grasp_jacobians=tuple(terms.J_L for terms in operational),
-        joint_drifts=tuple(terms.drift_L for terms in operational),
+        grasp_map=grasp_map,
+        grasp_drift=grasp_drift,
+        joint_map=joint_map,
+        joint_offset=joint_offset,
+        arm_inertia=arm_inertia,
+        arm_bias=arm_bias,
+        grasp_jacobian=grasp_jacobian,
+        grasp_jacobian_inverse=grasp_jacobian_inverse,
+        joint_drift=joint_drift,
+        actuated=actuated,
     )
 
 
@@ -278,22 +318,6 @@ def reduced_rigid_model(equation: SystemEquation) -> ReducedRigidModel:
         elastic_bias=bias[dim:],
         _elastic_factor=factor,
     )
-
-
-def grasp_wrenches(equation: SystemEquation, taus: list[np.ndarray], dnu: np.ndarray) -> list[np.ndarray]:
-    """Eq. (13) for every arm: ``F_i = J̄ᵀ_ai τ_i − A_xi (W_iL_iᵀ ν̇ + L_iᵀ h_i) − c_xi`` (c_i,), world axes."""
-    return [
-        actuated @ tau - inertia @ (wrench_map.T @ dnu + drift) - bias
-        for actuated, tau, inertia, wrench_map, drift, bias in zip(
-            equation.actuated_maps,
-            taus,
-            equation.operational_inertias,
-            equation.grasp_wrench_maps,
-            equation.selected_drifts,
-            equation.operational_biases,
-            strict=True,
-        )
-    ]
 
 
 def null_space(matrix: np.ndarray, rtol: float) -> tuple[np.ndarray, int]:

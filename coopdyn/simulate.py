@@ -281,7 +281,12 @@ def simulate(
 
 
 def _check_conditioning(system: CooperativeSystem, equation: coupling.SystemEquation, t: float, limit: float) -> None:
-    for arm, jacobian in zip(system.arms, equation.grasp_jacobians, strict=True):
+    """Stop the run when an arm's grasp Jacobian is more ill-conditioned than ``limit``: the Frobenius bound
+    ``κ₂ <= ‖J_Li‖_F ‖J_Li⁻¹‖_F`` from the equation's inverse, and the exact κ₂ (SVD) only when the bound fails."""
+    for arm, sl in zip(system.arms, system._joint_slices, strict=True):
+        jacobian, inverse = equation.grasp_jacobian[sl, sl], equation.grasp_jacobian_inverse[sl, sl]
+        if np.vdot(jacobian, jacobian) * np.vdot(inverse, inverse) <= limit * limit:
+            continue
         condition = np.linalg.cond(jacobian)
         if not condition <= limit:
             raise SimulationError(
@@ -295,7 +300,7 @@ def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
     coordinates._last = None  # the samples start again from t = 0: seed from the initial state, then predict
     for t, y in zip(times, ys, strict=True):
         state, equation = coordinates.closed(t, y)  # one pass, as the right-hand side
-        solution = system._direct_solution(state, equation, torques(t, state))
+        solution = system._direct_solution(equation, torques(t, state))
         power = solution.tau @ state.dq[system.actuated_dofs]
         rows.append((state, solution, system.closure_residual(state), system.energy(state)["total"], power))
     states = [row[0] for row in rows]

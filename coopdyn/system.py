@@ -21,8 +21,9 @@ import numpy as np
 import pinocchio as pin
 
 from coopdyn import coupling
-from coopdyn.arm import Arm, _operational_terms, _pose_error, selection_matrix
+from coopdyn.arm import Arm, _check_conditioning, _pose_error, selection_matrix
 from coopdyn.errors import DynamicsError, KinematicsError, ModelError, StateError
+from coopdyn.objects import PLANAR_AXES, floating_frame_dynamics
 
 #: Relative singular-value tolerance for the rank of W_s (classification, null spaces).
 RANK_RTOL = 1e-9
@@ -31,6 +32,8 @@ RANK_RTOL = 1e-9
 CLOSURE_TOL = 1e-6
 #: Largest magnitude accepted in any runtime vector (SI units): beyond it the products of the model overflow.
 MAX_MAGNITUDE = 1e12
+#: Largest 2-norm condition number of an arm's grasp Jacobian L_iᵀ J_i the models accept.
+MAX_JACOBIAN_CONDITION = 1e9
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,17 @@ class State:
     twist: np.ndarray
     qe: np.ndarray
     dqe: np.ndarray
+
+
+@dataclass(frozen=True, slots=True)
+class _Closure:
+    """What closing the loops computes on the way, for the equation that follows: the grasps' kinematics, the
+    selected grasp map G_L (c, n), the block-diagonal grasp Jacobian J_L (c, nq) at the closed q and its inverse."""
+
+    grasps: coupling.GraspKinematics
+    grasp_map: np.ndarray
+    grasp_jacobian: np.ndarray
+    grasp_jacobian_inverse: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -159,6 +173,13 @@ class CooperativeSystem:
         self._grasp_parts = {i: part for i, part in enumerate(grasp_parts or ()) if part is not None}
         self.grasp_modes = [self._modes_at_grasp(i) for i in range(len(self.arms))]
         self._check_non_redundant()
+        # Constant grasp data, stacked over the grasps for the hot path (coopdyn.coupling works on stacks).
+        self._grasp_points = np.array([grasp[:3, 3] for grasp in self.grasps])
+        self._grasp_mode_stack = np.array(self.grasp_modes).reshape(len(self.arms), 6, self.n_modes)
+        self._selection = coupling.block_diagonal_selection(self.selections)
+        # eq. (8) on the motion basis: B's columns are unit vectors, so Tᵀ M T selects rows and columns exactly.
+        rigid_axes = PLANAR_AXES if motion == "planar" else tuple(range(6))
+        self._object_rows = np.array([*rigid_axes, *range(6, 6 + self.n_modes)])
         offsets = np.cumsum([0] + [arm.nv for arm in self.arms])
         self._joint_slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(offsets)]
         counts = np.cumsum([0] + [len(arm.actuated) for arm in self.arms])
@@ -224,27 +245,47 @@ class CooperativeSystem:
 
     def _close(
         self, pose: np.ndarray, twist: np.ndarray, qe: np.ndarray, dqe: np.ndarray, seeds: Sequence[np.ndarray]
-    ) -> tuple[State, list[coupling.GraspKinematics]]:
-        """:meth:`state_from_object` for checked inputs; also returns the grasps' kinematics it computed."""
+    ) -> tuple[State, _Closure]:
+        """:meth:`state_from_object` for checked inputs; also returns what it computed on the way (:class:`_Closure`):
+        the joint velocities are ``q̇ = J_L⁻¹ G_L ν`` (eq. (14)), with J_L from the inverse kinematics."""
         grasps = self._grasp_kinematics(pose[:3, :3], (self.basis @ twist)[3:], qe, dqe)
-        nu = np.concatenate((twist, dqe))
-        q_parts, dq_parts = [], []
-        for i, arm in enumerate(self.arms):
-            selection = self.selections[i]
-            q_i, jacobian = arm._inverse_kinematics(self.grasp_target(i, pose, qe), seeds[i], selection)
-            grasp_twist = selection.T @ grasps[i].grasp_map @ nu
-            q_parts.append(q_i)
-            dq_parts.append(_solve_square(selection.T @ jacobian, grasp_twist, arm))
-        return State(np.concatenate(q_parts), np.concatenate(dq_parts), pose, twist, qe, dqe), grasps
+        grasp_jacobian = np.zeros((self.nq, self.nq))
+        q = np.empty(self.nq)
+        for i, (arm, sl, selection) in enumerate(zip(self.arms, self._joint_slices, self.selections, strict=True)):
+            q[sl], jacobian = arm._inverse_kinematics(self.grasp_target(i, pose, qe), seeds[i], selection)
+            grasp_jacobian[sl, sl] = selection.T @ jacobian
+        inverse = self._grasp_jacobian_inverse(grasp_jacobian)
+        grasp_map = self._selection.T @ grasps.grasp_maps.reshape(-1, self.dim + self.n_modes)
+        dq = inverse @ (grasp_map @ np.concatenate((twist, dqe)))
+        return State(q, dq, pose, twist, qe, dqe), _Closure(grasps, grasp_map, grasp_jacobian, inverse)
 
     def _grasp_kinematics(
         self, rotation: np.ndarray, omega: np.ndarray, qe: np.ndarray, dqe: np.ndarray
-    ) -> list[coupling.GraspKinematics]:
-        """:func:`coopdyn.coupling.grasp_kinematics` of every grasp for p's rotation (3, 3) and ω (3,), world."""
-        return [
-            coupling.grasp_kinematics(rotation, omega, grasp[:3, 3], modes, qe, dqe, self.basis)
-            for grasp, modes in zip(self.grasps, self.grasp_modes, strict=True)
-        ]
+    ) -> coupling.GraspKinematics:
+        """:func:`coopdyn.coupling.grasp_kinematics` of all grasps for p's rotation (3, 3) and ω (3,), world."""
+        return coupling.grasp_kinematics(
+            rotation, omega, self._grasp_points, self._grasp_mode_stack, qe, dqe, self.basis
+        )
+
+    def _grasp_jacobian_inverse(self, grasp_jacobian: np.ndarray) -> np.ndarray:
+        """``J_L⁻¹`` (nq, nq) of the block-diagonal grasp Jacobian; :class:`KinematicsError` naming the arm when a
+        block's 2-norm condition number exceeds ``MAX_JACOBIAN_CONDITION``.
+
+        One LU inverse for all arms (block-diagonal in, block-diagonal out: partial pivoting stays in each block).
+        Its conditioning is bounded by the Frobenius norms, ``κ₂(J_Li) <= ‖J_L‖_F ‖J_L⁻¹‖_F`` for every block; only
+        when that bound exceeds the limit is each block's exact κ₂ computed by SVD, so the decision is exact.
+        """
+        try:
+            inverse = np.linalg.inv(grasp_jacobian)
+            bound = math.sqrt(np.vdot(grasp_jacobian, grasp_jacobian) * np.vdot(inverse, inverse))
+        except np.linalg.LinAlgError:
+            inverse, bound = None, math.inf
+        if not bound <= MAX_JACOBIAN_CONDITION:
+            for arm, sl in zip(self.arms, self._joint_slices, strict=True):
+                _check_conditioning(grasp_jacobian[sl, sl], arm.name, MAX_JACOBIAN_CONDITION)
+            if inverse is None:  # pragma: no cover - an exactly singular LU has an infinite condition number
+                raise KinematicsError(f"{self.name}: the grasp Jacobians are singular at this configuration")
+        return inverse
 
     def grasp_target(self, index: int, pose: np.ndarray, qe: np.ndarray) -> np.ndarray:
         """World pose (4, 4) the grasp frame of arm ``index`` must reach: the deformed material frame at the grasp.
@@ -289,54 +330,92 @@ class CooperativeSystem:
     def equation(self, state: State, check: bool = True) -> coupling.SystemEquation:
         """Eq. (24) at ``state``: ``Ws τ = mass ν̇ + bias`` (see :class:`coopdyn.coupling.SystemEquation`).
 
-        ``check`` validates the state's arrays and that its loops are closed (closure residual at most
-        ``CLOSURE_TOL``, from the same Pinocchio pass as the model).
+        ``check`` validates the state's arrays and that its loops are closed, at position and velocity level
+        (residuals at most ``CLOSURE_TOL``, from the same Pinocchio pass as the model).
         """
         if check:
             self._check_state(state)
-        grasps = self._grasp_kinematics(state.pose[:3, :3], (self.basis @ state.twist)[3:], state.qe, state.dqe)
-        return self._equation(state, grasps, check)
+        return self._equation(state, None, check)
 
     def _closed_equation(
         self, pose: np.ndarray, twist: np.ndarray, qe: np.ndarray, dqe: np.ndarray, q_guess: np.ndarray
     ) -> tuple[State, coupling.SystemEquation]:
         """Close the loops and build eq. (24) in one go (the simulation's right-hand side), for checked inputs:
         ``pose`` (4, 4), ``twist`` (dim,), ``qe``, ``dqe`` (N,), ``q_guess`` (nq,) IK seeds. The grasps' kinematics
-        are computed once for both."""
-        state, grasps = self._close(pose, twist, qe, dqe, self.split_joints(q_guess))
-        return state, self._equation(state, grasps, check=False)
+        and the grasp Jacobians of the inverse kinematics serve both."""
+        state, closure = self._close(pose, twist, qe, dqe, self.split_joints(q_guess))
+        return state, self._equation(state, closure, check=False)
 
-    def _equation(self, state: State, grasps: list[coupling.GraspKinematics], check: bool) -> coupling.SystemEquation:
-        """Eq. (24) from the grasps' kinematics; ``check``: refuse a state whose loops are not closed."""
+    def _equation(self, state: State, closure: _Closure | None, check: bool) -> coupling.SystemEquation:
+        """Eq. (24) at ``state``, reusing ``closure`` when the state was just closed (else the grasp kinematics and
+        Jacobians are computed here); ``check``: refuse a state whose loops are not closed."""
         rotation = state.pose[:3, :3]
         omega = (self.basis @ state.twist)[3:]
-        object_mass, object_bias = self.object.newton_euler(rotation, omega, state.qe, state.dqe, self.gravity)
-        terms = [arm._terms(state.q[sl], state.dq[sl]) for arm, sl in zip(self.arms, self._joint_slices, strict=True)]
-        if check:
-            residual = self._closure_residual(state, [t.pose for t in terms])
-            if not residual <= CLOSURE_TOL:
-                raise StateError(
-                    f"{self.name}: the state's loops are not closed (closure residual {residual:.3g} > "
-                    f"{CLOSURE_TOL:g}); build states with state_from_object()"
-                )
-            self._check_velocity_closure(state, terms, grasps)
-        operational = [
-            _operational_terms(t, selection, arm.actuated, arm.name)
-            for t, selection, arm in zip(terms, self.selections, self.arms, strict=True)
-        ]
-        return coupling.system_equation(object_mass, object_bias, self.basis, grasps, self.selections, operational)
+        invariants = self.object.invariants
+        object_mass, object_bias = floating_frame_dynamics(
+            invariants, rotation, omega, state.qe, state.dqe, self.gravity, self.object.stiffness, self.object.damping
+        )
+        if self.motion == "planar":
+            rows = self._object_rows
+            object_mass, object_bias = object_mass[rows][:, rows], object_bias[rows]
+        nq = self.nq
+        arm_inertia = np.zeros((nq, nq))
+        arm_bias = np.empty(nq)
+        joint_drift = np.empty(nq)
+        grasp_jacobian = np.zeros((nq, nq)) if closure is None else closure.grasp_jacobian
+        poses = []
+        for arm, sl, selection in zip(self.arms, self._joint_slices, self.selections, strict=True):
+            inertia, bias, drift, jacobian, pose = arm._joint_space(state.q[sl], state.dq[sl], full=closure is None)
+            arm_inertia[sl, sl] = inertia
+            arm_bias[sl] = bias
+            joint_drift[sl] = selection.T @ drift
+            if closure is None:
+                grasp_jacobian[sl, sl] = selection.T @ jacobian
+                poses.append(pose)
+        if closure is None:
+            grasps = self._grasp_kinematics(rotation, omega, state.qe, state.dqe)
+            grasp_map = self._selection.T @ grasps.grasp_maps.reshape(-1, self.dim + self.n_modes)
+            if check:
+                self._check_closure(state, poses, grasps, grasp_jacobian, grasp_map)
+            inverse = self._grasp_jacobian_inverse(grasp_jacobian)
+        else:
+            grasps, grasp_map, inverse = closure.grasps, closure.grasp_map, closure.grasp_jacobian_inverse
+        return coupling.system_equation(
+            object_mass,
+            object_bias,
+            grasp_map,
+            self._selection.T @ grasps.drifts.reshape(-1),
+            arm_inertia,
+            arm_bias,
+            grasp_jacobian,
+            inverse,
+            joint_drift,
+            self.actuated_dofs,
+            self.dim,
+        )
 
-    def _check_velocity_closure(self, state: State, terms, grasps: list[coupling.GraspKinematics]) -> None:
-        """Eq. (14) at ``state``: every arm's grasp twist ``L_iᵀ J_i q̇_i`` equals the object's ``L_iᵀ G_i ν``."""
-        nu = np.concatenate((state.twist, state.dqe))
-        for arm, sl, t, grasp, selection in zip(
-            self.arms, self._joint_slices, terms, grasps, self.selections, strict=True
-        ):
-            arm_twist = selection.T @ (t.J @ state.dq[sl])
-            object_twist = selection.T @ (grasp.grasp_map @ nu)
-            residual = float(np.max(np.abs(arm_twist - object_twist)))
-            scale = 1.0 + float(np.max(np.abs(object_twist)))
-            if not residual <= CLOSURE_TOL * scale:
+    def _check_closure(
+        self,
+        state: State,
+        poses: list[np.ndarray],
+        grasps: coupling.GraspKinematics,
+        grasp_jacobian: np.ndarray,
+        grasp_map: np.ndarray,
+    ) -> None:
+        """Refuse ``state`` unless its loops are closed: the grasp frames' poses (4, 4) at ``state.q`` reach the
+        object's deformed grasp frames (``CLOSURE_TOL``), and eq. (14) holds: every arm's selected grasp twist
+        ``L_iᵀ J_i q̇_i`` equals the object's ``L_iᵀ G_i ν`` within ``CLOSURE_TOL`` relative to it."""
+        residual = self._closure_residual(state, poses)
+        if not residual <= CLOSURE_TOL:
+            raise StateError(
+                f"{self.name}: the state's loops are not closed (closure residual {residual:.3g} > "
+                f"{CLOSURE_TOL:g}); build states with state_from_object()"
+            )
+        arm_twists = grasp_jacobian @ state.dq
+        object_twists = grasp_map @ np.concatenate((state.twist, state.dqe))
+        for arm, sl in zip(self.arms, self._joint_slices, strict=True):
+            residual = float(np.max(np.abs(arm_twists[sl] - object_twists[sl])))
+            if not residual <= CLOSURE_TOL * (1.0 + float(np.max(np.abs(object_twists[sl])))):
                 raise StateError(
                     f"{self.name}: arm {arm.name!r}: the state's joint velocities do not match the object's twist "
                     f"(eq. (14) residual {residual:.3g}); build states with state_from_object()"
@@ -384,12 +463,9 @@ class CooperativeSystem:
         r = basis.shape[1]
         if r == 0:
             return basis
-        wrench_rows = equation.actuated_maps[0] @ basis[self._tau_slices[0]]
-        # Stack further arms' wrench rows only when arm 1 has fewer selected directions than r.
-        extra = [
-            actuated @ basis[sl] for actuated, sl in zip(equation.actuated_maps[1:], self._tau_slices[1:], strict=True)
-        ]
-        rows = np.vstack([wrench_rows, *extra])[:r]
+        # The wrenches the basis creates at the grasps, arm by arm: arm 1's rows first, further arms' rows only
+        # when arm 1 has fewer selected directions than r.
+        rows = (equation.actuated_map @ basis)[:r]
         if np.linalg.cond(rows) < 1e8:
             return basis @ np.linalg.inv(rows)
         return basis
@@ -502,10 +578,7 @@ class CooperativeSystem:
     ) -> Solution:
         """:meth:`inverse_dynamics` with everything it implies: q̈_e, grasp wrenches and joint accelerations."""
         equation, tau, dnu = self._inverse(state, dtwist, ddqe, internal)
-        wrenches = coupling.grasp_wrenches(equation, self.split_torques(tau), dnu)
-        return Solution(
-            dnu[: self.dim], dnu[self.dim :], tau, wrenches, self._joint_accelerations(state, equation, dnu)
-        )
+        return self._solution(equation, tau, dnu)
 
     def _inverse(
         self, state: State, dtwist: np.ndarray, ddqe: np.ndarray | None, internal: np.ndarray | None
@@ -554,15 +627,21 @@ class CooperativeSystem:
     def direct_solution(self, state: State, tau: np.ndarray) -> Solution:
         """:meth:`direct_dynamics` with grasp wrenches and joint accelerations."""
         tau = self._vector("tau", tau, self.n_actuated, default=False)
-        return self._direct_solution(state, self.equation(state), tau)
+        return self._direct_solution(self.equation(state), tau)
 
-    def _direct_solution(self, state: State, equation: coupling.SystemEquation, tau: np.ndarray) -> Solution:
-        """:meth:`direct_solution` from eq. (24) at ``state`` and checked torques ``tau`` (a,)."""
+    def _direct_solution(self, equation: coupling.SystemEquation, tau: np.ndarray) -> Solution:
+        """:meth:`direct_solution` from eq. (24) and checked torques ``tau`` (a,)."""
         dnu = coupling.solve_direct(equation, tau)
-        dnu = self._finite(dnu, "acceleration")
-        wrenches = coupling.grasp_wrenches(equation, self.split_torques(tau), dnu)
+        return self._solution(equation, tau, self._finite(dnu, "acceleration"))
+
+    def _solution(self, equation: coupling.SystemEquation, tau: np.ndarray, dnu: np.ndarray) -> Solution:
+        wrenches = equation.grasp_wrenches(tau, dnu)
         return Solution(
-            dnu[: self.dim], dnu[self.dim :], tau, wrenches, self._joint_accelerations(state, equation, dnu)
+            dnu[: self.dim],
+            dnu[self.dim :],
+            tau,
+            [wrenches[sl] for sl in self._joint_slices],  # c_i = m_i: the wrench rows follow the joints
+            equation.joint_accelerations(dnu),
         )
 
     def grasp_wrenches(
@@ -576,7 +655,8 @@ class CooperativeSystem:
                 self._vector("ddqe", ddqe, self.n_modes),
             )
         )
-        return coupling.grasp_wrenches(self.equation(state), self.split_torques(tau), dnu)
+        wrenches = self.equation(state).grasp_wrenches(tau, dnu)
+        return [wrenches[sl] for sl in self._joint_slices]
 
     def joint_accelerations(self, state: State, dtwist: np.ndarray, ddqe: np.ndarray | None = None) -> np.ndarray:
         """All arms' joint accelerations (nq,) implied by an object acceleration, from eq. (15)."""
@@ -586,23 +666,7 @@ class CooperativeSystem:
                 self._vector("ddqe", ddqe, self.n_modes),
             )
         )
-        return self._joint_accelerations(state, self.equation(state), dnu)
-
-    def _joint_accelerations(self, state: State, equation: coupling.SystemEquation, dnu: np.ndarray) -> np.ndarray:
-        """Eq. (15) solved for every arm: ``J_Li q̈_i = W_iL_iᵀ ν̇ + L_iᵀ h_i − J̇_Li q̇_i`` (nq,), from the terms the
-        equation holds (``J_Li`` passed its conditioning check when the equation was built)."""
-        return np.concatenate(
-            [
-                np.linalg.solve(jacobian, wrench_map.T @ dnu + drift - joint_drift)
-                for jacobian, wrench_map, drift, joint_drift in zip(
-                    equation.grasp_jacobians,
-                    equation.grasp_wrench_maps,
-                    equation.selected_drifts,
-                    equation.joint_drifts,
-                    strict=True,
-                )
-            ]
-        )
+        return self.equation(state).joint_accelerations(dnu)
 
     # ------------------------------------------------------------------ energy
     def energy(self, state: State) -> dict[str, float]:
@@ -691,24 +755,6 @@ class CooperativeSystem:
             f"CooperativeSystem({self.name!r}, {len(self.arms)} arms, {type(self.object).__name__}, "
             f"motion={self.motion!r}, dim={self.dim}, N={self.n_modes}, a={self.n_actuated})"
         )
-
-
-def _solve_square(matrix: np.ndarray, rhs: np.ndarray, arm: Arm, max_condition: float = 1e10) -> np.ndarray:
-    """``matrix⁻¹ rhs`` for an arm's square grasp Jacobian (c, c); :class:`KinematicsError` if its 2-norm condition
-    number is not below ``max_condition``. The check is the Frobenius bound ``κ₂ <= ‖A‖_F ‖A⁻¹‖_F`` of the LU
-    inverse, and the exact ``np.linalg.cond`` only when that bound fails."""
-    try:
-        inverse = np.linalg.inv(matrix)
-        bound = math.sqrt(np.vdot(matrix, matrix) * np.vdot(inverse, inverse))
-    except np.linalg.LinAlgError:
-        inverse, bound = None, math.inf
-    if not bound < max_condition:
-        condition = np.linalg.cond(matrix)
-        if inverse is None or not condition < max_condition:
-            raise KinematicsError(
-                f"arm {arm.name!r} ({arm.urdf_path}): its grasp Jacobian is singular (condition number {condition:.3g})"
-            )
-    return inverse @ rhs
 
 
 def _all_finite(array: np.ndarray) -> bool:

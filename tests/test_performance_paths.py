@@ -13,7 +13,7 @@ from coopdyn import coupling
 from coopdyn.arm import ArmTerms, operational_terms
 from coopdyn.config import load
 from coopdyn.simulate import _ObjectCoordinates
-from coopdyn.system import _rigid_transform, _solve_square
+from coopdyn.system import _rigid_transform
 
 CASES = Path(__file__).resolve().parent.parent / "models" / "cases"
 
@@ -90,27 +90,59 @@ def test_exactly_singular_jacobian_is_refused_with_its_condition_number():
         operational_terms(_terms_with_jacobian(J), "weld", range(6), arm_name="probe")
 
 
-def test_solve_square_matches_solve_and_refuses_singular(systems):
-    arm = systems["rigid"].arms[0]
-    rng = np.random.default_rng(3)
-    matrix, rhs = rng.standard_normal((3, 3)), rng.standard_normal(3)
-    np.testing.assert_allclose(_solve_square(matrix, rhs, arm), np.linalg.solve(matrix, rhs), rtol=1e-13)
-    nearly = matrix.copy()
-    nearly[2] = nearly[0] + 1e-12 * nearly[1]
-    with pytest.raises(coopdyn.KinematicsError, match="singular"):
-        _solve_square(nearly, rhs, arm)
+def test_grasp_jacobian_inverse_matches_inv_and_names_the_singular_arm(systems):
+    system = systems["spatial_ur5_beam"]
+    state = moving_state(system, np.random.default_rng(3))
+    jacobian = system.equation(state).grasp_jacobian
+    np.testing.assert_allclose(
+        system._grasp_jacobian_inverse(jacobian) @ jacobian, np.eye(system.nq), rtol=0, atol=1e-12
+    )
+    singular = jacobian.copy()
+    second = system._joint_slices[1]
+    singular[second.start + 5, second] = singular[second.start + 4, second] * (1 + 1e-13)  # arm 2 loses a rank
+    with pytest.raises(coopdyn.KinematicsError, match=rf"{system.arms[1].name!r}.*condition number"):
+        system._grasp_jacobian_inverse(singular)
 
 
-def test_grasp_map_equals_screw_transform_times_basis(systems):
+def test_grasp_maps_equal_screw_transform_times_basis(systems):
     rng = np.random.default_rng(4)
     for system in systems.values():
         state = moving_state(system, rng)
         rotation, omega = state.pose[:3, :3], (system.basis @ state.twist)[3:]
-        for grasp, modes in zip(system.grasps, system.grasp_modes, strict=True):
-            kin = coupling.grasp_kinematics(rotation, omega, grasp[:3, 3], modes, state.qe, state.dqe, system.basis)
-            dim = system.dim
-            np.testing.assert_array_equal(kin.grasp_map[:, :dim], coupling.screw_transform(kin.lever) @ system.basis)
-            np.testing.assert_array_equal(kin.grasp_map[:3, dim:], rotation @ modes[:3])
+        kin = system._grasp_kinematics(rotation, omega, state.qe, state.dqe)
+        dim = system.dim
+        for i, (grasp, modes) in enumerate(zip(system.grasps, system.grasp_modes, strict=True)):
+            lever = rotation @ (grasp[:3, 3] + modes[:3] @ state.qe)
+            np.testing.assert_allclose(kin.levers[i], lever, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(
+                kin.grasp_maps[i, :, :dim], coupling.screw_transform(lever) @ system.basis, rtol=0, atol=1e-15
+            )
+            np.testing.assert_allclose(kin.grasp_maps[i, :3, dim:], rotation @ modes[:3], rtol=0, atol=1e-15)
+            np.testing.assert_allclose(kin.grasp_maps[i, 3:, dim:], rotation @ modes[3:], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("case", ["rigid", "flexible", "articulated", "spatial_ur5_beam"])
+def test_joint_space_assembly_equals_the_papers_operational_form(systems, case):
+    """Eq. (24) as the paper writes it — Σ W_iL A_xi W_iLᵀ, Σ W_iL (A_xi L_iᵀ h_i + c_xi), [W_iL J̄ᵀ_ai] from each
+    arm's operational terms (eq. (11)) — equals the stacked joint-space assembly Kᵀ A K, Kᵀ (A d + c), (S K)ᵀ."""
+    system = systems[case]
+    state = moving_state(system, np.random.default_rng(10))
+    equation = system.equation(state)
+    rotation, omega = state.pose[:3, :3], (system.basis @ state.twist)[3:]
+    kin = system._grasp_kinematics(rotation, omega, state.qe, state.dqe)
+    object_mass, object_bias = system.object.newton_euler(rotation, omega, state.qe, state.dqe, system.gravity)
+    T = scipy.linalg.block_diag(system.basis, np.eye(system.n_modes))
+    mass, bias, ws = T.T @ object_mass @ T, T.T @ object_bias, []
+    for i, (arm, q, dq, L) in enumerate(
+        zip(system.arms, system.split_joints(state.q), system.split_joints(state.dq), system.selections, strict=True)
+    ):
+        op = operational_terms(arm.terms(q, dq), L, arm.actuated, arm.name)
+        wrench_map = kin.grasp_maps[i].T @ L  # W_i L_i, eq. (16)
+        mass += wrench_map @ op.A_x @ wrench_map.T
+        bias += wrench_map @ (op.A_x @ (L.T @ kin.drifts[i]) + op.c_x)
+        ws.append(wrench_map @ op.J_a_inv_T)
+    for got, expected in ((equation.mass, mass), (equation.bias, bias), (equation.Ws, np.hstack(ws))):
+        assert np.max(np.abs(got - expected)) <= 1e-12 * np.max(np.abs(expected))
 
 
 def test_spd_solve_equals_scipy_cholesky():
@@ -168,7 +200,7 @@ def test_closed_equation_equals_state_from_object_then_equation(systems, case):
     np.testing.assert_array_equal(closed.q, again.q)
     np.testing.assert_array_equal(closed.dq, again.dq)
     reference = system.equation(again)
-    for name in ("mass", "bias", "Ws"):
+    for name in ("mass", "bias", "Ws", "grasp_jacobian", "joint_map"):
         np.testing.assert_array_equal(getattr(equation, name), getattr(reference, name))
 
 
@@ -187,20 +219,21 @@ def test_warm_started_inverse_kinematics_reaches_the_same_state(systems):
 
 
 def test_inverse_solution_joint_accelerations_from_the_equation(systems):
-    """ddq from the equation's J_L and L J̇ q̇ equals the straightforward per-arm recomputation."""
+    """ddq = K ν̇ + d equals the straightforward per-arm solve of eq. (15), J_Li q̈_i = L_iᵀ (G_i ν̇ + h_i − J̇_i q̇_i)."""
     system = systems["articulated"]
     state = moving_state(system, np.random.default_rng(9))
     solution = system.inverse_solution(state, np.array([0.1, -0.2, 0.3]))
-    equation = system.equation(state)
+    rotation, omega = state.pose[:3, :3], (system.basis @ state.twist)[3:]
+    kin = system._grasp_kinematics(rotation, omega, state.qe, state.dqe)
     dnu = np.concatenate((solution.dtwist, solution.ddqe))
     parts = []
     for i, (arm, q, dq) in enumerate(
         zip(system.arms, system.split_joints(state.q), system.split_joints(state.dq), strict=True)
     ):
         terms, L = arm.terms(q, dq), system.selections[i]
-        acceleration = equation.grasp_wrench_maps[i].T @ dnu + equation.selected_drifts[i]
-        parts.append(np.linalg.solve(L.T @ terms.J, acceleration - L.T @ terms.drift))
-    np.testing.assert_array_equal(solution.ddq, np.concatenate(parts))
+        acceleration = L.T @ (kin.grasp_maps[i] @ dnu + kin.drifts[i] - terms.drift)
+        parts.append(np.linalg.solve(L.T @ terms.J, acceleration))
+    np.testing.assert_allclose(solution.ddq, np.concatenate(parts), rtol=1e-12, atol=1e-12)
 
 
 def test_simulation_reuses_the_equation_of_the_last_right_hand_side(systems):

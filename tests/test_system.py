@@ -167,7 +167,8 @@ def test_internal_wrench_changes_no_motion_and_adds_requested_force(systems):
     assert np.max(np.abs(loaded.wrenches[0] - plain.wrenches[0] - internal)) < 1e-9
     # The internal wrench is balanced: the net wrench on the object is unchanged.
     equation = system.equation(state)
-    net = sum(m @ (a - b) for m, a, b in zip(equation.grasp_wrench_maps, loaded.wrenches, plain.wrenches, strict=True))
+    # Σ W_i L_i ΔF_i = G_Lᵀ ΔF (eq. (16)), the grasp maps' row blocks being (W_i L_i)ᵀ.
+    net = equation.grasp_map.T @ (np.concatenate(loaded.wrenches) - np.concatenate(plain.wrenches))
     assert np.max(np.abs(net)) < 1e-9
     basis = system.internal_wrench_basis(state)
     assert basis.shape == (6, 3)
@@ -206,7 +207,7 @@ def test_drift_matches_finite_difference(systems):
     qe, dqe = 1e-4 * rng.standard_normal(system.n_modes), 1e-2 * rng.standard_normal(system.n_modes)
     nu0 = np.concatenate(([0.2, -0.1, 1.3], dqe))
     dnu = rng.standard_normal(3 + system.n_modes)
-    point, modes = system.grasps[1][:3, 3], system.grasp_modes[1]
+    points, modes = system.grasps[1][None, :3, 3], system.grasp_modes[1][None]  # one grasp, stacked
 
     def kinematics(t):
         # The object moves with constant generalized acceleration dnu from (angle 0, qe, nu0).
@@ -216,19 +217,19 @@ def test_drift_matches_finite_difference(systems):
         rotation = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
         qe_t = qe + t * dqe + 0.5 * t**2 * dnu[3:]
         return coupling.grasp_kinematics(
-            rotation, np.array([0, 0, nu[2]]), point, modes, qe_t, nu[3:], system.basis
+            rotation, np.array([0, 0, nu[2]]), points, modes, qe_t, nu[3:], system.basis
         ), nu
 
     def grasp_twist(t):
         kin, nu = kinematics(t)
-        return kin.grasp_map @ nu
+        return kin.grasp_maps[0] @ nu
 
     h = 1e-5
     numeric = (grasp_twist(h) - grasp_twist(-h)) / (2 * h)
     kin, _ = kinematics(0.0)
-    analytic = kin.grasp_map @ dnu + kin.drift
+    analytic = kin.grasp_maps[0] @ dnu + kin.drifts[0]
     assert np.max(np.abs(numeric - analytic)) < 1e-7 * max(1.0, np.max(np.abs(analytic)))
-    assert np.max(np.abs(kin.drift)) > 0.1  # the check is not vacuous
+    assert np.max(np.abs(kin.drifts[0])) > 0.1  # the check is not vacuous
 
 
 def test_unclosed_state_is_refused(systems):
