@@ -65,6 +65,8 @@ _ONE_DOF_JOINTS = {
 _ORTHONORMAL_TOL = 1e-9  # on LᵀL − I and on RᵀR − I
 _SELECTION_KINDS = ("weld", "planar", "point", "hinge")
 _BACKTRACKING = tuple(0.5**k for k in range(30))  # line-search step fractions of the inverse kinematics
+# LAPACK Cholesky for the inverse kinematics' small SPD steps (np.linalg.solve costs ~4 µs of checks).
+_POSV = scipy.linalg.lapack.get_lapack_funcs("posv", (np.empty((1, 1)),))
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -120,7 +122,10 @@ def _read_only(*arrays: np.ndarray) -> None:
 def _pose_error(pose: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World pose error ``[p* − p; log3(R* Rᵀ)]`` (6,) of ``pose`` (4, 4) from ``target`` (4, 4), and ``R* Rᵀ``."""
     R_err = target[:3, :3] @ pose[:3, :3].T
-    return np.concatenate((target[:3, 3] - pose[:3, 3], pin.log3(R_err))), R_err
+    error = np.empty(6)
+    error[:3] = target[:3, 3] - pose[:3, 3]
+    error[3:] = pin.log3(R_err)
+    return error, R_err
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -663,7 +668,8 @@ class Arm:
         pose = self._base @ data.oMf[f].homogeneous
         e, R_err = _pose_error(pose, target)
         # d/dt R_err = R_err (−ω)^, so d log3(R_err) = −Jlog3(R_err) ω.
-        E = np.vstack((J[:3], pin.Jlog3(R_err) @ J[3:]))
+        E = J.copy()
+        E[3:] = pin.Jlog3(R_err) @ J[3:]
         return e, E, J
 
     def pose_error(self, q: np.ndarray, target: np.ndarray, selection: str | np.ndarray) -> np.ndarray:
@@ -707,22 +713,26 @@ class Arm:
         """:meth:`inverse_kinematics` for checked inputs; returns ``q`` (nv,) and the grasp Jacobian ``J`` (6, nv)
         (world axes) at it, which closing the loops needs next."""
         e, E, J = self._error_and_jacobian(q, target)
-        r = np.linalg.norm(L.T @ e)
+        e_L = L.T @ e
+        r = math.sqrt(e_L @ e_L)
         iterations = 0
         while r > tol and iterations < max_iter:
             iterations += 1
-            e_L, E_L = L.T @ e, L.T @ E
+            E_L = L.T @ E
             H = E_L.T @ E_L + 1e-3 * r * self._eye  # (Eᵀ E + λ² I) dq = Eᵀ e, λ² = 1e-3 |e_L|
-            step = np.linalg.solve(H, E_L.T @ e_L)
+            _, step, info = _POSV(H, E_L.T @ e_L, lower=False, overwrite_a=True)
+            if info != 0:  # pragma: no cover - H is SPD by construction (λ² > 0 while r > tol)
+                break
             for alpha in _BACKTRACKING:  # accept the first step that lowers |e_L|
                 q_new = pin.integrate(self.model, q, alpha * step)
                 e_new, E_new, J_new = self._error_and_jacobian(q_new, target)
-                r_new = np.linalg.norm(L.T @ e_new)
+                e_L_new = L.T @ e_new
+                r_new = math.sqrt(e_L_new @ e_L_new)
                 if r_new < r:
                     break
             else:
                 break  # no descent: a (local) minimum of |e_L| above tol
-            q, e, E, J, r = q_new, e_new, E_new, J_new, r_new
+            q, e_L, E, J, r = q_new, e_L_new, E_new, J_new, r_new
         if r <= tol:
             return q, J
         raise KinematicsError(

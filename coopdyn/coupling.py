@@ -43,6 +43,9 @@ from coopdyn.errors import DynamicsError
 from coopdyn.objects import PLANAR_AXES
 
 _POTRF, _POTRS = scipy.linalg.lapack.get_lapack_funcs(("potrf", "potrs"), (np.empty((1, 1)),))
+# skew(r).ravel() == r[_SKEW_INDEX] * _SKEW_SIGN, for many r at once.
+_SKEW_INDEX = np.array([0, 2, 1, 2, 0, 0, 1, 0, 0])
+_SKEW_SIGN = np.array([0.0, -1.0, 1.0, 1.0, 0.0, -1.0, -1.0, 1.0, 0.0])
 
 
 def motion_basis(motion: str) -> np.ndarray:
@@ -117,7 +120,8 @@ def grasp_kinematics(
     drifts[:, 3:] = elastic_velocity[:, 3:] @ omega_hat_t
     grasp_maps = np.empty((n_grasps, 6, dim + n_modes))
     # ⁱS_p B = [[B_v − r̂ B_ω], [B_ω]] (screw_transform(lever) @ basis without forming the 6 × 6 transforms).
-    grasp_maps[:, :3, :dim] = basis[:3] - np.array([pin.skew(lever) for lever in levers]) @ basis[3:]
+    lever_hats = (levers[:, _SKEW_INDEX] * _SKEW_SIGN).reshape(n_grasps, 3, 3)  # r̂_i
+    grasp_maps[:, :3, :dim] = basis[:3] - lever_hats @ basis[3:]
     grasp_maps[:, 3:, :dim] = basis[3:]
     grasp_maps[:, :, dim:] = world_modes
     return GraspKinematics(levers=levers, grasp_maps=grasp_maps, drifts=drifts)
@@ -260,8 +264,8 @@ class _SPDFactor:
 def _spd_factor(matrix: np.ndarray) -> _SPDFactor:
     # Jacobi scaling keeps the mixed-unit (m, rad, modal) system well-equilibrated before the Cholesky. LAPACK is
     # called directly: scipy.linalg.cho_factor / cho_solve are these same two calls behind ~10 µs of checks.
-    scale = 1.0 / np.sqrt(np.abs(np.diag(matrix)))
-    factor, info = _POTRF(matrix * scale[:, None] * scale[None, :], lower=False, clean=False)
+    scale = 1.0 / np.sqrt(np.abs(matrix.diagonal()))
+    factor, info = _POTRF(matrix * scale[:, None] * scale, lower=False, clean=False)
     if info != 0:
         raise DynamicsError("the total inertia of eq. (24) is not positive definite (a singular configuration?)")
     return _SPDFactor(factor, scale)

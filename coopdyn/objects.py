@@ -124,10 +124,13 @@ class FloatingFrameInvariants:
         )
 
     @cached_property
-    def flat(self) -> tuple[np.ndarray, np.ndarray]:
-        """(P1 as (9, N), P2 as (9 N, N) contracting its third index): matrix forms for the hot path."""
+    def flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Matrix forms for the hot path: P1 as (9, N); ``[S1; H1; P1]`` as (15, N), the maps linear in q_e (or
+        q̇_e); P2 as (N, 9 N), row n holding ``P2[:, :, n, :]`` (contracting its third index from the left)."""
         n = self.S1.shape[1]
-        return self.P1.reshape(9, n), np.ascontiguousarray(self.P2.transpose(0, 1, 3, 2)).reshape(9 * n, n)
+        p1 = self.P1.reshape(9, n)
+        linear = np.vstack((self.S1, self.H1, p1))
+        return p1, linear, np.ascontiguousarray(self.P2.transpose(2, 0, 1, 3)).reshape(n, 9 * n)
 
     @cached_property
     def mass_block(self) -> np.ndarray:
@@ -176,11 +179,15 @@ def floating_frame_dynamics(
     """
     R = rotation
     N = inv.S1.shape[1]
-    P1f, P2f = inv.flat
+    P1f, linear, quadratic = inv.flat
     wb = R.T @ omega  # body-axes angular velocity
-    s = inv.s0 + inv.S1 @ qe  # Σ m ρ, ρ = u + Φ_d q_e
-    F = P1f + (P2f @ qe).reshape(9, N)  # F[(b, c), l] = Σ m ρ_b Φ_d[c, l]
-    theta = inv.P0 + (P1f @ qe).reshape(3, 3).T + (F @ qe).reshape(3, 3)  # Σ m ρ ρᵀ
+    rates = np.array((qe, dqe))  # (2, N): every map below is applied to q_e and q̇_e in one product
+    first = rates @ linear.T  # (2, 15): [S1 x, H1 x, P1 x] for x = q_e, q̇_e
+    second = (rates @ quadratic).reshape(2, 9, N)  # Σ_n P2[:, :, n, :] x_n
+    s = inv.s0 + first[0, :3]  # Σ m ρ, ρ = u + Φ_d q_e
+    F = P1f + second[0]  # F[(b, c), l] = Σ m ρ_b Φ_d[c, l]
+    F_rates = rates @ F.T  # (2, 9): F q_e, F q̇_e
+    theta = inv.P0 + first[0, 6:].reshape(3, 3).T + F_rates[0].reshape(3, 3)  # Σ m ρ ρᵀ
     trace = theta[0, 0] + theta[1, 1] + theta[2, 2]  # np.trace's order, without its ~1 µs overhead
     i_body = trace * _EYE3 - theta + inv.J0  # I_0p in body axes
     m_we_body = _EPS9 @ F + inv.H1  # Σ m ρ̂ Φ_d + Σ J Φ_r
@@ -193,16 +200,15 @@ def floating_frame_dynamics(
     M[:3, 6:] = R @ inv.S1  # M S_de
     M[3:6, 3:6] = R @ i_body @ R.T  # I_0p
     M[3:6, 6:] = R @ m_we_body  # M S_re
-    M[6:, :3] = M[:3, 6:].T
-    M[6:, 3:6] = M[3:6, 6:].T
+    M[6:, :6] = M[:6, 6:].T
     M[6:, 6:] = inv.Mee  # m_ee
 
     # velocity terms [f_c; n_c; Q_c] in body axes, then rotated to world
     w_hat = pin.skew(wb)
-    f_b = w_hat @ (w_hat @ s) + 2.0 * (w_hat @ (inv.S1 @ dqe))
-    G = (F @ dqe).reshape(3, 3).T  # Σ m (Φ_d q̇_e) ρᵀ
-    n_b = _cross(wb, i_body @ wb + inv.H1 @ dqe) + 2.0 * (wb * (G[0, 0] + G[1, 1] + G[2, 2]) - G @ wb)
-    X = (P2f @ dqe).reshape(9, N)  # X[(b, a), l] = Σ m Φ_d[a, l] (Φ_d q̇_e)_b
+    f_b = w_hat @ (w_hat @ s + 2.0 * first[1, :3])  # ω×(ω×s) + 2 ω×(S1 q̇_e)
+    G = F_rates[1].reshape(3, 3).T  # Σ m (Φ_d q̇_e) ρᵀ
+    n_b = _cross(wb, i_body @ wb + first[1, 3:6]) + 2.0 * (wb * (G[0, 0] + G[1, 1] + G[2, 2]) - G @ wb)
+    X = second[1]  # X[(b, a), l] = Σ m Φ_d[a, l] (Φ_d q̇_e)_b
     q_c = (w_hat @ w_hat).T.reshape(9) @ F + 2.0 * (w_hat.T.reshape(9) @ X)
     c = np.empty(6 + N)
     c[:3] = R @ f_b

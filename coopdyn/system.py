@@ -305,12 +305,11 @@ class CooperativeSystem:
 
     def _closure_residual(self, state: State, poses: Sequence[np.ndarray]) -> float:
         """:meth:`closure_residual` from the arms' grasp-frame world poses (4, 4) at ``state.q``."""
-        return float(
-            max(
-                np.max(np.abs(selection.T @ _pose_error(pose, self.grasp_target(i, state.pose, state.qe))[0]))
-                for i, (pose, selection) in enumerate(zip(poses, self.selections, strict=True))
-            )
-        )
+        worst = 0.0
+        for i, (pose, selection) in enumerate(zip(poses, self.selections, strict=True)):
+            error = selection.T @ _pose_error(pose, self.grasp_target(i, state.pose, state.qe))[0]
+            worst = max(worst, float(np.abs(error).max()))
+        return worst
 
     def split_joints(self, q: np.ndarray) -> list[np.ndarray]:
         """Split a concatenated joint vector (nq,) into one vector per arm."""
@@ -411,11 +410,12 @@ class CooperativeSystem:
                 f"{self.name}: the state's loops are not closed (closure residual {residual:.3g} > "
                 f"{CLOSURE_TOL:g}); build states with state_from_object()"
             )
-        arm_twists = grasp_jacobian @ state.dq
         object_twists = grasp_map @ np.concatenate((state.twist, state.dqe))
+        mismatch = np.abs(grasp_jacobian @ state.dq - object_twists)
+        magnitude = np.abs(object_twists)
         for arm, sl in zip(self.arms, self._joint_slices, strict=True):
-            residual = float(np.max(np.abs(arm_twists[sl] - object_twists[sl])))
-            if not residual <= CLOSURE_TOL * (1.0 + float(np.max(np.abs(object_twists[sl])))):
+            residual = float(mismatch[sl].max())
+            if not residual <= CLOSURE_TOL * (1.0 + float(magnitude[sl].max())):
                 raise StateError(
                     f"{self.name}: arm {arm.name!r}: the state's joint velocities do not match the object's twist "
                     f"(eq. (14) residual {residual:.3g}); build states with state_from_object()"
@@ -473,8 +473,8 @@ class CooperativeSystem:
     def direct_dynamics(self, state: State, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Direct model: object acceleration V̇_p (dim,) and elastic accelerations q̈_e (N,) from torques (a,)."""
         tau = self._vector("tau", tau, self.n_actuated, default=False)
-        dnu = coupling.solve_direct(self.equation(state), tau)
-        return self._finite(dnu[: self.dim], "dtwist"), self._finite(dnu[self.dim :], "ddqe")
+        dnu = self._finite(coupling.solve_direct(self.equation(state), tau), "acceleration")
+        return dnu[: self.dim], dnu[self.dim :]
 
     def direct_dynamics_batch(self, states, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`direct_dynamics` over T samples in one call (offline work on a whole trajectory).
@@ -703,14 +703,22 @@ class CooperativeSystem:
         """Shapes, finiteness and the pose of ``state`` (its closure is checked by :meth:`equation`)."""
         if not isinstance(state, State):
             raise StateError(f"{self.name}: expected a coopdyn State, got {type(state).__name__}")
-        for label, value, size in (
+        vectors = (
             ("q", state.q, self.nq),
             ("dq", state.dq, self.nq),
             ("twist", state.twist, self.dim),
             ("qe", state.qe, self.n_modes),
             ("dqe", state.dqe, self.n_modes),
-        ):
-            _finite_vector(f"{self.name}: {label}", value, size, error=StateError, copy=False)
+        )
+        # Well-formed float vectors are checked in one reduction; anything else, or a failure, goes through
+        # _finite_vector one by one for the precise message.
+        well_formed = all(
+            isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == (size,)
+            for _, value, size in vectors
+        )
+        if not (well_formed and np.abs(np.concatenate([v for _, v, _ in vectors])).max() <= MAX_MAGNITUDE):
+            for label, value, size in vectors:
+                _finite_vector(f"{self.name}: {label}", value, size, error=StateError, copy=False)
         self._check_pose("pose", state.pose)
 
     def _vector(self, label: str, value, size: int, default: bool = True) -> np.ndarray:
@@ -746,7 +754,7 @@ class CooperativeSystem:
         ]
 
     def _finite(self, value: np.ndarray, label: str) -> np.ndarray:
-        if not np.all(np.isfinite(value)):
+        if not _all_finite(value):
             raise DynamicsError(f"{self.name}: the model produced a non-finite {label} (singular configuration?)")
         return value
 
@@ -763,19 +771,20 @@ def _all_finite(array: np.ndarray) -> bool:
 
 
 def _finite_vector(label: str, value, size: int, error: type[Exception] = ModelError, copy: bool = True) -> np.ndarray:
-    """``value`` as a float (size,) array (a copy unless ``copy`` is False); ``error`` if it is not finite."""
+    """``value`` as a float (size,) array (a copy unless ``copy`` is False); ``error`` if it is not finite or
+    larger than ``MAX_MAGNITUDE``."""
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise error(f"{label}: expected {size} real numbers, got {value!r}") from None
     if array.shape != (size,):
         raise error(f"{label}: expected shape ({size},), got shape {array.shape}")
-    if not _all_finite(array):
-        raise error(f"{label}: must be finite, got {array.tolist()}")
-    if array.size and float(np.max(np.abs(array))) > MAX_MAGNITUDE:
-        raise error(
-            f"{label}: implausibly large value {float(np.max(np.abs(array))):.3g} (limit {MAX_MAGNITUDE:g}, SI units)"
-        )
+    # One reduction decides both: NaN fails every comparison, and ±inf exceeds the limit.
+    peak = float(np.abs(array).max()) if size else 0.0
+    if not peak <= MAX_MAGNITUDE:
+        if not _all_finite(array):
+            raise error(f"{label}: must be finite, got {array.tolist()}")
+        raise error(f"{label}: implausibly large value {peak:.3g} (limit {MAX_MAGNITUDE:g}, SI units)")
     return array.copy() if copy else array
 
 
