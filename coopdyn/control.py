@@ -39,7 +39,7 @@ def static_equilibrium(
     state = system.state_from_object(pose, q_guess=q_guess)
     equation = system.equation(state)
     rows = system.dim + system.n_modes
-    _, rank = coupling.null_space(equation.Ws, RANK_RTOL)
+    rank = coupling.rank_revealing(equation.Ws, RANK_RTOL).rank
     if rank == rows and (hold_undeformed or system.n_modes == 0):
         return state, system.inverse_dynamics(state, np.zeros(system.dim), internal=internal)
     stiffness = np.zeros((rows, system.n_modes))

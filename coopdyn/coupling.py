@@ -324,11 +324,29 @@ def reduced_rigid_model(equation: SystemEquation) -> ReducedRigidModel:
     )
 
 
-def null_space(matrix: np.ndarray, rtol: float) -> tuple[np.ndarray, int]:
-    """Orthonormal basis (cols, cols − rank) of the null space of ``matrix`` and its rank, by SVD.
+@dataclass(frozen=True, slots=True)
+class RankRevealing:
+    """The SVD ``U Σ Vᵀ`` of a (rows, cols) matrix and its numerical rank: what the inverse models need of W_s or
+    J_sys^{-T} — rank, least-squares solutions and the null space — from one factorisation."""
 
-    The rank counts singular values above ``rtol`` times the largest one.
-    """
-    _, singular, vt = np.linalg.svd(matrix)
-    rank = int(np.sum(singular > rtol * singular[0])) if singular.size and singular[0] > 0 else 0
-    return vt[rank:].T.copy(), rank
+    u: np.ndarray
+    singular: np.ndarray
+    vt: np.ndarray
+    rank: int
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """Minimum-norm least-squares solution (cols,) of ``matrix x = rhs`` (rows,), on the first ``rank``
+        singular directions (``np.linalg.lstsq`` when the rank is full)."""
+        r = self.rank
+        return self.vt[:r].T @ ((self.u[:, :r].T @ rhs) / self.singular[:r])
+
+    def null_space(self) -> np.ndarray:
+        """Orthonormal basis (cols, cols − rank) of the null space."""
+        return self.vt[self.rank :].T.copy()
+
+
+def rank_revealing(matrix: np.ndarray, rtol: float) -> RankRevealing:
+    """:class:`RankRevealing` of ``matrix``; the rank counts singular values above ``rtol`` times the largest."""
+    u, singular, vt = np.linalg.svd(matrix)
+    rank = int(np.count_nonzero(singular > rtol * singular[0])) if singular.size and singular[0] > 0 else 0
+    return RankRevealing(u, singular, vt, rank)

@@ -459,7 +459,7 @@ class CooperativeSystem:
         return self._internal_basis(self.equation(state))
 
     def _internal_basis(self, equation: coupling.SystemEquation) -> np.ndarray:
-        basis, _ = coupling.null_space(equation.Ws, RANK_RTOL)
+        basis = coupling.rank_revealing(equation.Ws, RANK_RTOL).null_space()
         r = basis.shape[1]
         if r == 0:
             return basis
@@ -588,12 +588,12 @@ class CooperativeSystem:
         equation = self.equation(state)
         rows = self.dim + self.n_modes
         # rank W_s <= a: with fewer actuators than rows the object is flexible, no SVD needed to tell.
-        rank = coupling.null_space(equation.Ws, RANK_RTOL)[1] if self.n_actuated >= rows else self.n_actuated
+        ws = coupling.rank_revealing(equation.Ws, RANK_RTOL) if self.n_actuated >= rows else None
+        rank = ws.rank if ws is not None else self.n_actuated
         if rank == rows:
             ddqe = self._vector("ddqe", ddqe, self.n_modes)
             dnu = np.concatenate((dtwist, ddqe))
-            required = equation.mass @ dnu + equation.bias
-            tau, *_ = np.linalg.lstsq(equation.Ws, required, rcond=None)
+            tau = ws.solve(equation.mass @ dnu + equation.bias)  # eq. (26), W_s⁺
         else:
             if ddqe is not None and self.n_modes:
                 raise DynamicsError(
@@ -603,19 +603,19 @@ class CooperativeSystem:
                     f"follows from eq. (27)"
                 )
             reduced = coupling.reduced_rigid_model(equation)
-            tau, _, _, singular = np.linalg.lstsq(reduced.J_sys_inv_T, reduced.A @ dtwist + reduced.c, rcond=None)
-            # rank of J_sys^{-T} from the singular values lstsq computed (as np.linalg.matrix_rank with this tol)
-            jsys_rank = int(np.count_nonzero(singular > RANK_RTOL * np.abs(reduced.J_sys_inv_T).max()))
+            jsys = coupling.rank_revealing(reduced.J_sys_inv_T, RANK_RTOL)
+            jsys_rank = jsys.rank
             if jsys_rank < self.dim:
                 raise DynamicsError(
                     f"{self.name}: J_sys^{{-T}} has rank {jsys_rank} < {self.dim}: the {self.n_actuated} actuated "
                     f"joints cannot impose an arbitrary object acceleration; only a {jsys_rank}-dimensional "
                     f"subspace is achievable"
                 )
+            tau = jsys.solve(reduced.A @ dtwist + reduced.c)  # eq. (28), J_sys⁺
             # One step of iterative refinement against the one-shot direct model: the stiff modes make eq. (24)
             # ill-conditioned (cond ~1e9), and this keeps direct(inverse(x)) == x at rounding level.
             miss = dtwist - coupling.solve_direct(equation, tau)[: self.dim]
-            tau = tau + np.linalg.lstsq(reduced.J_sys_inv_T, reduced.A @ miss, rcond=None)[0]
+            tau = tau + jsys.solve(reduced.A @ miss)
             ddqe = reduced.elastic_accelerations(tau, dtwist)
             dnu = np.concatenate((dtwist, ddqe))
         if internal is not None:
