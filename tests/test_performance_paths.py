@@ -137,6 +137,9 @@ def test_joint_space_assembly_equals_the_papers_operational_form(systems, case):
         zip(system.arms, system.split_joints(state.q), system.split_joints(state.dq), system.selections, strict=True)
     ):
         op = operational_terms(arm.terms(q, dq), L, arm.actuated, arm.name)
+        sl, tau_sl = system._joint_slices[i], system._tau_slices[i]
+        np.testing.assert_allclose(equation.operational_inertia()[sl, sl], op.A_x, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(equation.actuated_map[sl, tau_sl], op.J_a_inv_T, rtol=1e-12, atol=1e-14)
         wrench_map = kin.grasp_maps[i].T @ L  # W_i L_i, eq. (16)
         mass += wrench_map @ op.A_x @ wrench_map.T
         bias += wrench_map @ (op.A_x @ (L.T @ kin.drifts[i]) + op.c_x)
