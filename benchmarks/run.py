@@ -135,6 +135,66 @@ def per_call(repeat: int) -> str:
     return "## Per call\n\n" + table(header, rows)
 
 
+def breakdown(repeat: int, case: str = "flexible") -> str:
+    """Where one direct-model call goes, stage by stage (the hot path's own functions, timed alone)."""
+    from coopdyn import coupling
+    from coopdyn.objects import floating_frame_dynamics
+
+    system = load(CASES / f"{case}.toml")
+    state = moving_state(system)
+    tau = system.inverse_dynamics(state, np.zeros(system.dim))
+    equation = system.equation(state, check=False)
+    rotation, omega = state.pose[:3, :3], (system.basis @ state.twist)[3:]
+    obj = system.object
+    splits = list(zip(system.arms, system.split_joints(state.q), system.split_joints(state.dq), strict=True))
+    grasp_drift = system._selection.T @ system._grasp_kinematics(rotation, omega, state.qe, state.dqe).drifts.ravel()
+    assembly_args = (
+        equation.mass,
+        equation.bias,
+        equation.grasp_map,
+        grasp_drift,
+        equation.arm_inertia,
+        equation.arm_bias,
+        equation.grasp_jacobian,
+        equation.grasp_jacobian_inverse,
+        equation.joint_drift,
+        equation.actuated,
+        system.dim,
+    )
+    stages = [
+        ("Pinocchio floor (the calls alone)", pinocchio_floor(system, state)),
+        (
+            "arms: Pinocchio calls + arrays (A, c, J, J̇q̇, pose)",
+            lambda: [a._joint_space(q, v, True) for a, q, v in splits],
+        ),
+        (
+            "object: eq. (8) (floating frame, invariants)",
+            lambda: floating_frame_dynamics(
+                obj.invariants, rotation, omega, state.qe, state.dqe, system.gravity, obj.stiffness, obj.damping
+            ),
+        ),
+        (
+            "grasp kinematics: G_i, h_i (eqs. (14)–(15))",
+            lambda: system._grasp_kinematics(rotation, omega, state.qe, state.dqe),
+        ),
+        ("J_L⁻¹ with its conditioning check", lambda: system._grasp_jacobian_inverse(equation.grasp_jacobian)),
+        ("assembly of eq. (24): Kᵀ A K, Kᵀ (A d + c), W_s", lambda: coupling.system_equation(*assembly_args)),
+        ("Cholesky solve for ν̇", lambda: coupling.solve_direct(equation, tau)),
+        ("eq. (24), unchecked (all of the above + glue)", lambda: system.equation(state, check=False)),
+        ("state checks (shapes, finiteness, pose, closure, eq. (14))", None),
+        ("direct_dynamics (checked, public API)", lambda: system.direct_dynamics(state, tau)),
+    ]
+    times = {name: best_time(fn, repeat) for name, fn in stages if fn is not None}
+    times[stages[8][0]] = best_time(lambda: system.equation(state), repeat) - times[stages[7][0]]
+    floor = times[stages[0][0]]
+    rows = [[name, f"{times[name] * 1e6:.1f}", f"{times[name] / floor:.1f}×"] for name, _ in stages]
+    return (
+        f"## Where a direct-model call goes ({case} case, N = {system.n_modes})\n\n"
+        "Each stage of `direct_dynamics` timed alone in this run (the glue between stages is the difference).\n\n"
+        + table(["stage", "µs", "÷ Pinocchio floor"], rows)
+    )
+
+
 # ------------------------------------------------------------------------------------ constraintDynamics
 
 
@@ -354,19 +414,20 @@ def exudyn_note() -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", nargs="+", choices=("per-call", "constraint", "simulation", "exudyn"))
+    parser.add_argument("--only", nargs="+", choices=("per-call", "breakdown", "constraint", "simulation", "exudyn"))
     parser.add_argument("--repeat", type=int, default=7, help="repeats per timing (best is reported)")
     parser.add_argument("--sim-time", type=float, default=1.0, help="simulated time (s) of the flexible case")
     parser.add_argument("--rtol", type=float, default=1e-6, help="integrator tolerance of both simulations")
     parser.add_argument("--dt", type=float, default=0.002, help="output step (s) of both simulations")
     args = parser.parse_args(argv)
-    parts = args.only or ("per-call", "constraint", "simulation", "exudyn")
+    parts = args.only or ("per-call", "breakdown", "constraint", "simulation", "exudyn")
     print(
         f"# coopdyn benchmarks\n\ncoopdyn {importlib.metadata.version('coopdyn')}, Pinocchio {pin.__version__}, "
         f"numpy {np.__version__}, Python {platform.python_version()}, {platform.machine()}; best of {args.repeat}.\n"
     )
     sections = {
         "per-call": lambda: per_call(args.repeat),
+        "breakdown": lambda: breakdown(args.repeat),
         "constraint": lambda: constraint_dynamics(args.repeat),
         "simulation": lambda: simulation(args.sim_time, args.rtol, args.dt),
         "exudyn": exudyn_note,
