@@ -5,6 +5,7 @@ Run from the repository root (needs the optional ``bench`` dependencies: ``pip i
 
     .venv/bin/python benchmarks/exudyn_flexible.py            # both scenarios, 1 s each, markdown on stdout
     .venv/bin/python benchmarks/exudyn_flexible.py --scenario step --t-final 0.5
+    .venv/bin/python benchmarks/exudyn_flexible.py --no-references   # timings only (no accuracy columns)
 
 Scene (models/cases/flexible.toml): two planar 3R arms (bases (0, 0) and (1.2, 0)), links as Exudyn
 ``RigidBody2D`` with ``RevoluteJoint2D`` (redundant coordinates, index-3 constraints), each link's mass and ZZ on
@@ -24,6 +25,11 @@ Both start from coopdyn's static equilibrium (arms' joints and the beam's sag, f
 nodes). Compared: wall time per simulated second, and the object centre — Exudyn: the beam's material midpoint
 (node 8 of 17); coopdyn: the origin of p (``traj.pose[:, :3, 3]``) and, for an exact like-for-like, the material
 midpoint ``p + R Φ_d(0) q_e``. The maximum difference is reported relative to the object's travel.
+
+Equal accuracy is measured, not assumed: each simulator's integration error is the largest distance between its
+midpoint and its own reference run — Exudyn at a step ten times smaller, coopdyn at rtol 1e-8, atol 1e-10 — and
+coopdyn runs at the tolerance (``--rtol``, ``--atol``; default 1e-4, 1e-6) whose error does not exceed Exudyn's.
+coopdyn's solver counts (right-hand sides, Jacobians, LU factorisations of ``solve_ivp``) are reported with its time.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ import argparse
 import os
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -47,6 +54,7 @@ except ImportError:
     )
 
 import numpy as np
+import scipy.integrate
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.append(str(ROOT))
@@ -61,6 +69,9 @@ TOOL = 0.2  # tool frame along x of link 3
 MASS = (10.0, 5.0, 5.0)
 ZZ = (5.0, 5.0, 4.0)
 ZETA = 0.01
+RTOL, ATOL = 1e-4, 1e-6  # coopdyn's tolerance for the comparison: its error then stays below Exudyn's (README)
+REFERENCE_RTOL, REFERENCE_ATOL = 1e-8, 1e-10  # coopdyn's reference run
+REFERENCE_REFINEMENT = 10  # Exudyn's reference run: a step this many times smaller
 
 
 def table(header: list[str], rows: list[list[str]]) -> str:
@@ -193,11 +204,39 @@ def run_exudyn(system, state, tau, t_final: float, dt: float, out_dt: float):
     return wall, data[:, 0], data[:, 1:3]
 
 
-def run_coopdyn(system, state, tau, t_final: float, out_dt: float):
-    """Simulate; returns (wall time (s), t (T,), p origin (T, 2), material midpoint (T, 2))."""
-    start = time.perf_counter()
-    traj = coopdyn.simulate(system, state, lambda t, s: tau, t_final, out_dt)
-    wall = time.perf_counter() - start
+@dataclass(frozen=True)
+class CoopdynRun:
+    """One ``coopdyn.simulate`` run: wall time (s), samples t (T,), p's origin and the material midpoint (T, 2),
+    the largest energy-balance error |E − E0 − (W − D)| and the largest |W| (J), and the solver's counts."""
+
+    wall: float
+    t: np.ndarray
+    origin: np.ndarray
+    midpoint: np.ndarray
+    balance: float
+    work: float
+    nfev: int
+    njev: int
+    nlu: int
+
+
+def run_coopdyn(system, state, tau, t_final: float, out_dt: float, rtol: float, atol: float) -> CoopdynRun:
+    """Simulate at ``rtol``, ``atol``; the solver's counts are read from the ``solve_ivp`` result."""
+    counts = {}
+    solve_ivp = scipy.integrate.solve_ivp
+
+    def counting(*args, **kwargs):
+        result = solve_ivp(*args, **kwargs)
+        counts.update(nfev=result.nfev, njev=result.njev, nlu=result.nlu)
+        return result
+
+    scipy.integrate.solve_ivp = counting
+    try:
+        start = time.perf_counter()
+        traj = coopdyn.simulate(system, state, lambda t, s: tau, t_final, out_dt, rtol=rtol, atol=atol)
+        wall = time.perf_counter() - start
+    finally:
+        scipy.integrate.solve_ivp = solve_ivp
     origin = traj.pose[:, :3, 3]
     midpoint = np.array(
         [
@@ -205,7 +244,16 @@ def run_coopdyn(system, state, tau, t_final: float, out_dt: float):
             for o, T, qe in zip(origin, traj.pose, traj.qe, strict=True)
         ]
     )
-    return wall, traj.t, origin[:, :2], midpoint[:, :2]
+    balance = float(np.max(np.abs(traj.energy - traj.energy[0] - (traj.work - traj.dissipated))))
+    work = float(np.max(np.abs(traj.work)))
+    return CoopdynRun(wall, traj.t, origin[:, :2], midpoint[:, :2], balance, work, **counts)
+
+
+def largest_distance(t: np.ndarray, path: np.ndarray, t_other: np.ndarray, other: np.ndarray) -> float:
+    """Largest distance between two sampled planar paths, ``other`` interpolated at ``t`` (within its span)."""
+    keep = t <= t_other[-1] + 1e-12
+    resampled = np.column_stack([np.interp(t[keep], t_other, other[:, k]) for k in range(2)])
+    return float(np.max(np.linalg.norm(path[keep] - resampled, axis=1)))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -214,6 +262,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--t-final", type=float, default=1.0)
     parser.add_argument("--dt", type=float, default=1e-4, help="Exudyn's fixed step (s)")
     parser.add_argument("--out-dt", type=float, default=1e-3, help="output step of both (s)")
+    parser.add_argument("--rtol", type=float, default=RTOL, help=f"coopdyn's relative tolerance (default {RTOL:g})")
+    parser.add_argument("--atol", type=float, default=ATOL, help=f"coopdyn's absolute tolerance (default {ATOL:g})")
+    parser.add_argument(
+        "--no-references",
+        dest="references",
+        action="store_false",
+        help="skip the reference runs (Exudyn at dt/10, coopdyn at rtol 1e-8) and the accuracy columns",
+    )
     args = parser.parse_args(argv)
 
     system = coopdyn.load(CASE)
@@ -221,53 +277,76 @@ def main(argv: list[str] | None = None) -> int:
     scenarios = {"hold": tau_eq, "step": tau_eq + np.array([1.0, 0.0, 0.0])}
     names = list(scenarios) if args.scenario == "both" else [args.scenario]
 
-    rows = []
+    # Warm up both (first-call costs: Exudyn's solver set-up, coopdyn's imports), then time.
+    run_exudyn(system, state, tau_eq, 10 * args.dt, args.dt, args.dt)
+    run_coopdyn(system, state, tau_eq, 10 * args.out_dt, args.out_dt, args.rtol, args.atol)
+    speed, accuracy = [], []
     for name in names:
         tau = scenarios[name]
         w_exu, t_exu, mid_exu = run_exudyn(system, state, tau, args.t_final, args.dt, args.out_dt)
-        w_coop, t_coop, origin, mid_coop = run_coopdyn(system, state, tau, args.t_final, args.out_dt)
-        # Common samples (both output every out_dt; interpolate to be safe).
-        t = t_coop[t_coop <= min(t_exu[-1], t_coop[-1]) + 1e-12]
-        exu_t = np.column_stack([np.interp(t, t_exu, mid_exu[:, k]) for k in range(2)])
-        travel = max(np.max(np.linalg.norm(mid_coop - mid_coop[0], axis=1)), 1e-300)
-        diff_origin = np.max(np.linalg.norm(exu_t - origin[: len(t)], axis=1))
-        diff_mid = np.max(np.linalg.norm(exu_t - mid_coop[: len(t)], axis=1))
-        travel_exu = np.max(np.linalg.norm(mid_exu - mid_exu[0], axis=1))
+        run = run_coopdyn(system, state, tau, args.t_final, args.out_dt, args.rtol, args.atol)
+        travel = max(np.max(np.linalg.norm(run.midpoint - run.midpoint[0], axis=1)), 1e-300)
         moved = travel > 1e-3  # relative figures only for a scenario where the object moves (> 1 mm)
 
         def show(value: float, moved: bool = moved, travel: float = travel) -> str:
-            return f"{value * 1e6:.1f} ({100 * value / travel:.2f} %)" if moved else f"{value * 1e6:.1f}"
+            return f"{value * 1e6:.2f} ({100 * value / travel:.2g} %)" if moved else f"{value * 1e6:.2f}"
 
-        rows.append(
-            [
-                name,
-                f"{w_exu / args.t_final:.2f}",
-                f"{w_coop / args.t_final:.2f}",
-                f"{w_exu / w_coop:.2f}",
-                f"{travel * 1e6:.1f}",
-                f"{travel_exu * 1e6:.1f}",
-                show(diff_mid),
-                show(diff_origin),
+        diff_mid = largest_distance(run.t, run.midpoint, t_exu, mid_exu)
+        diff_origin = largest_distance(run.t, run.origin, t_exu, mid_exu)
+        row = [
+            name,
+            f"{w_exu / args.t_final:.2f}",
+            f"{run.wall / args.t_final:.2f}",
+            f"{w_exu / run.wall:.2f}",
+            f"{run.nfev} / {run.njev} / {run.nlu}",
+        ]
+        errors = ["—", "—"]
+        if args.references:
+            dt_ref = args.dt / REFERENCE_REFINEMENT
+            w_exu_ref, t_exu_ref, mid_exu_ref = run_exudyn(system, state, tau, args.t_final, dt_ref, args.out_dt)
+            ref = run_coopdyn(system, state, tau, args.t_final, args.out_dt, REFERENCE_RTOL, REFERENCE_ATOL)
+            row += [f"{w_exu_ref / args.t_final:.2f}", f"{ref.wall / args.t_final:.2f}"]
+            errors = [
+                show(largest_distance(t_exu, mid_exu, t_exu_ref, mid_exu_ref)),
+                show(largest_distance(run.t, run.midpoint, ref.t, ref.midpoint)),
             ]
-        )
+        balance = f"{run.balance:.1e} of {run.work:.2g}"
+        accuracy.append([name, f"{travel * 1e6:.1f}", *errors, balance, show(diff_mid), show(diff_origin)])
+        speed.append(row)
     print(
         f"## Exudyn {exu.__version__} vs coopdyn: paper's flexible case, {args.t_final:g} s simulated\n\n"
         f"Exudyn: 6 RigidBody2D + RevoluteJoint2D, {N_ELEMENTS} ANCFCable2D, generalized-α (ρ∞ = 0.9), "
-        f"fixed step {args.dt:g} s. coopdyn: `coopdyn.simulate(..., dt={args.out_dt:g})` (22 modes). "
-        "Constant torques from `static_equilibrium` (+1 N·m on arm 1's shoulder for `step`). Distances in µm; "
-        "in brackets, % of the object's travel (coopdyn's material midpoint), when it moves.\n"
+        f"fixed step {args.dt:g} s. coopdyn: `coopdyn.simulate(..., dt={args.out_dt:g}, rtol={args.rtol:g}, "
+        f"atol={args.atol:g})` (22 modes, Radau). Constant torques from `static_equilibrium` (+1 N·m on arm 1's "
+        "shoulder for `step`). Wall times per simulated second.\n"
     )
     header = [
         "scenario",
-        "Exudyn wall (s / sim. s)",
-        "coopdyn wall (s / sim. s)",
+        "Exudyn (s / sim. s)",
+        "coopdyn (s / sim. s)",
         "Exudyn / coopdyn",
-        "travel, coopdyn (µm)",
-        "travel, Exudyn (µm)",
-        "max Δ, Exudyn midpoint vs coopdyn material midpoint",
-        "max Δ, Exudyn midpoint vs coopdyn p origin",
+        "coopdyn right-hand sides / Jacobians / LU",
     ]
-    print(table(header, rows))
+    if args.references:
+        header += [
+            f"reference: Exudyn at {args.dt / REFERENCE_REFINEMENT:g} s (s / sim. s)",
+            f"reference: coopdyn at rtol {REFERENCE_RTOL:g}, atol {REFERENCE_ATOL:g} (s / sim. s)",
+        ]
+    print(table(header, speed))
+    print(
+        "\nDistances in µm between beam midpoints; in brackets, % of the object's travel (coopdyn's material "
+        "midpoint), when it moves. Integration error: each simulator against its own reference run.\n"
+    )
+    header = [
+        "scenario",
+        "travel, coopdyn (µm)",
+        "integration error, Exudyn",
+        "integration error, coopdyn",
+        "coopdyn energy balance error (J), of the work (J)",
+        "Exudyn midpoint vs coopdyn material midpoint",
+        "Exudyn midpoint vs coopdyn p origin",
+    ]
+    print(table(header, accuracy))
     return 0
 
 

@@ -9,8 +9,9 @@ coordinates: planar ``(x, y, θ)``; spatial position plus a unit quaternion ``(x
 read.
 
 Stiff objects (beams with kHz modes) are integrated with Radau, given an analytic approximation of the stiff part of
-the Jacobian: the elastic forces ``K q_e + D q̇_e`` through the system inertia of eq. (24). Finite differences of the
-right-hand side would resolve the inverse-kinematics rounding and stall the Newton iterations.
+the Jacobian: the elastic forces ``K q_e + D q̇_e`` through the system inertia of eq. (24), and the rates of the work
+and dissipation integrals (:func:`_stiff_jacobian`). Finite differences of the right-hand side at the integrator's
+default increments would resolve the inverse-kinematics rounding and stall the Newton iterations.
 """
 
 from __future__ import annotations
@@ -114,10 +115,10 @@ class _ObjectCoordinates:
         self.dim, self.n_modes = system.dim, system.n_modes
         self.q_guess: np.ndarray | None = None
         # The last closed state (time, q, dq) predicts the next IK seed, q + q̇ Δt (revolute/prismatic joints only),
-        # so that inverse kinematics converges in one or two Newton steps; and the last (y, equation) serves the
-        # stiff Jacobian, which the integrators ask for at the point whose right-hand side they just evaluated.
+        # so that inverse kinematics converges in one or two Newton steps; and the last (y, state, equation) serves
+        # the stiff Jacobian, which the integrators ask for at the point whose right-hand side they just evaluated.
         self._last: tuple[float, np.ndarray, np.ndarray] | None = None
-        self._last_equation: tuple[np.ndarray, coupling.SystemEquation] | None = None
+        self._last_equation: tuple[np.ndarray, State, coupling.SystemEquation] | None = None
 
     def pack(self, state: State) -> np.ndarray:
         pose = state.pose
@@ -156,14 +157,18 @@ class _ObjectCoordinates:
             self.pose(coordinates), twist.copy(), qe.copy(), dqe.copy(), seed
         )
         self._last = (t, state.q, state.dq)
-        self._last_equation = (y.copy(), equation)
+        self._last_equation = (y.copy(), state, equation)
         return state, equation
+
+    def closed_at(self, t: float, y: np.ndarray) -> tuple[State, coupling.SystemEquation]:
+        """:meth:`closed`, reusing the last right-hand side's pass when it was at this ``y``."""
+        if self._last_equation is not None and np.array_equal(self._last_equation[0], y):
+            return self._last_equation[1], self._last_equation[2]
+        return self.closed(t, y)
 
     def equation_at(self, t: float, y: np.ndarray) -> coupling.SystemEquation:
         """Eq. (24) at ``y``: the one the last right-hand side built when it was at this ``y``."""
-        if self._last_equation is not None and np.array_equal(self._last_equation[0], y):
-            return self._last_equation[1]
-        return self.closed(t, y)[1]
+        return self.closed_at(t, y)[1]
 
     def pose_rate(self, coordinates: np.ndarray, twist: np.ndarray) -> np.ndarray:
         if self.planar:
@@ -205,7 +210,11 @@ def simulate(
         method: ``"auto"`` (DOP853, or Radau when the fastest elastic mode exceeds ``STIFF_OMEGA``), or any
             ``solve_ivp`` method name.
         rtol: relative tolerance of the integrator.
-        atol: absolute tolerance on positions (velocity tolerances are scaled by each mode's ω).
+        atol: absolute tolerance on positions (velocity tolerances are scaled by each mode's ω; the object's twist
+            gets atol itself, per second, and its error control sets the steps of a moving flexible object). The
+            defaults are tight: for the paper's flexible case moved by a torque step they resolve the vibration it
+            rings with far below a nanometre, with ~50 000 right-hand sides per simulated second; rtol 1e-4,
+            atol 1e-6 keep the beam within 0.1 µm of that with ~300 (benchmarks/README.md).
         progress: show a tqdm bar (default: only when stderr is a terminal).
         max_condition: stop with :class:`SimulationError` as soon as an arm's grasp Jacobian ``L_iᵀ J_i`` is this
             ill-conditioned (approaching a singularity), instead of creeping into it in ever smaller steps.
@@ -261,7 +270,7 @@ def simulate(
 
     options = {}
     if method in ("Radau", "BDF", "LSODA"):
-        options["jac"] = lambda t, y: _stiff_jacobian(system, coordinates, t, y)
+        options["jac"] = lambda t, y: _stiff_jacobian(system, coordinates, torques, t, y)
     tolerance = np.full(y0.shape, atol)
     if system.n_modes:
         # q̇_e ≈ ω q_e: scale the velocity tolerances so that every mode is resolved to the same relative accuracy.
@@ -331,8 +340,30 @@ def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
     )
 
 
-def _stiff_jacobian(system: CooperativeSystem, coordinates: _ObjectCoordinates, t: float, y: np.ndarray) -> np.ndarray:
-    """Approximate ∂ẏ/∂y: kinematic identities plus the elastic forces through the inertia of eq. (24)."""
+def _stiff_jacobian(
+    system: CooperativeSystem, coordinates: _ObjectCoordinates, torques: TorqueFunction, t: float, y: np.ndarray
+) -> np.ndarray:
+    """Approximate ∂ẏ/∂y at ``y``, for the Newton iterations of the implicit integrators.
+
+    Rows, for ``y = [pose coordinates, V_p, q_e, q̇_e, work, dissipated]``:
+
+    * pose and q_e: the kinematic identities (planar ``(ẋ, ẏ, θ̇) = V_p``; spatial ``ṗ = v``, the quaternion rows
+      left out);
+    * V̇_p, q̈_e: the elastic forces ``K q_e + D q̇_e`` through the inverse of the total inertia of eq. (24),
+      ``−M⁻¹[:, e] K`` and ``−M⁻¹[:, e] D`` — the stiff part. For the paper's beam it matches central differences
+      of the right-hand side to 1e-5 at rest and, while the beam moves, its stiff block to 1e-3 (the arms'
+      configuration follows q_e; the velocity-dependent terms are left out);
+    * work, dissipated: ``∂(τ·q̇_a)/∂ν = W_s τ`` (τ·q̇_a = (W_s τ)·ν at a given configuration) and
+      ``∂(q̇_eᵀ D q̇_e)/∂q̇_e = 2 D q̇_e``. Without these two rows the Newton increments of the work lag one
+      iteration behind the velocities' while its tolerance is as tight as theirs (atol, in J, for |W_s τ| of tens
+      of N): once the steps exceed a few ms, Radau reads the lag as divergence — Newton failures, halved steps and
+      new Jacobians (about 80 failures in 48 steps for the paper's flexible case held still for 1 s at the default
+      tolerances, 3 in 6 with them).
+
+    Also left out: the dependence of the accelerations on the pose (entries of a few s⁻² for the paper's cases) and
+    of the torques on the state (a feedback law). Finite differences for them did not reduce the number of
+    right-hand sides, held, stepped or PD-tracked (``coopdyn reproduce``'s lift).
+    """
     n_pose, dim, n_modes = coordinates.n_pose, system.dim, system.n_modes
     size = y.size  # the last two (work, dissipated) do not feed back: zero columns
     jacobian = np.zeros((size, size))
@@ -344,13 +375,14 @@ def _stiff_jacobian(system: CooperativeSystem, coordinates: _ObjectCoordinates, 
     else:
         jacobian[:3, n_pose : n_pose + 3] = np.eye(3)
     jacobian[qe_rows, dqe_rows] = np.eye(n_modes)
+    state, equation = coordinates.closed_at(t, y)
+    velocities = np.r_[twist_rows, dqe_rows]
+    jacobian[size - 2, velocities] = equation.Ws @ torques(t, state)
     if n_modes:
-        equation = coordinates.equation_at(t, y)
-        inverse_mass = np.linalg.inv(equation.mass)
-        elastic_columns = inverse_mass[:, dim:]
-        accelerations = np.r_[twist_rows, dqe_rows]
-        jacobian[np.ix_(accelerations, np.r_[qe_rows])] = -elastic_columns @ system.object.stiffness
-        jacobian[np.ix_(accelerations, np.r_[dqe_rows])] = -elastic_columns @ system.object.damping
+        elastic_columns = np.linalg.inv(equation.mass)[:, dim:]
+        jacobian[np.ix_(velocities, np.r_[qe_rows])] = -elastic_columns @ system.object.stiffness
+        jacobian[np.ix_(velocities, np.r_[dqe_rows])] = -elastic_columns @ system.object.damping
+        jacobian[size - 1, dqe_rows] = 2.0 * system.object.damping @ y[dqe_rows]
     return jacobian
 
 
