@@ -709,9 +709,9 @@ class Arm:
 
     def _inverse_kinematics(
         self, target: np.ndarray, q: np.ndarray, L: np.ndarray, tol: float = 1e-12, max_iter: int = 100
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`inverse_kinematics` for checked inputs; returns ``q`` (nv,) and the grasp Jacobian ``J`` (6, nv)
-        (world axes) at it, which closing the loops needs next."""
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """:meth:`inverse_kinematics` for checked inputs; returns ``q`` (nv,), the grasp Jacobian ``J`` (6, nv)
+        (world axes) at it, which closing the loops needs next, and the residual reached, ``max |Lᵀ e|`` (m, rad)."""
         e, E, J = self._error_and_jacobian(q, target)
         e_L = L.T @ e
         r = math.sqrt(e_L @ e_L)
@@ -734,7 +734,7 @@ class Arm:
                 break  # no descent: a (local) minimum of |e_L| above tol
             q, e_L, E, J, r = q_new, e_L_new, E_new, J_new, r_new
         if r <= tol:
-            return q, J
+            return q, J, float(np.abs(e_L).max())
         raise KinematicsError(
             f"arm {self.name!r}: inverse kinematics failed after {iterations} iterations: residual "
             f"|Lᵀ e| = {r:.3e} > tol = {tol:.1e} "

@@ -137,6 +137,7 @@ class SystemEquation:
         bias: (n,) velocity, gravity and elastic terms of object and arms.
         Ws: (n, a) system Jacobian ``[J_p^{-T}; J_e^{-T}]`` (eqs. (19)–(20)).
         dim: rigid-body dimension of the object's motion.
+        object_mass: (n, n) the object's own inertia of eq. (8) on the motion basis, ``Tᵀ M T``.
         grasp_map: (c, n) ``G_L = Lᵀ G``, the selected grasp twists ``L_iᵀ V_i = G_L ν``; row block i is
             ``(W_i L_i)ᵀ`` (eqs. (14), (16)).
         grasp_drift: (c,) ``L_iᵀ h_i`` stacked.
@@ -152,6 +153,7 @@ class SystemEquation:
     bias: np.ndarray
     Ws: np.ndarray
     dim: int
+    object_mass: np.ndarray
     grasp_map: np.ndarray
     grasp_drift: np.ndarray
     joint_map: np.ndarray
@@ -224,6 +226,7 @@ def system_equation(
         bias=bias,
         Ws=joint_map[actuated].T,  # [W_iL J̄ᵀ_ai], eqs. (19)–(20)
         dim=dim,
+        object_mass=object_mass,
         grasp_map=grasp_map,
         grasp_drift=grasp_drift,
         joint_map=joint_map,

@@ -119,6 +119,8 @@ class _ObjectCoordinates:
         # the stiff Jacobian, which the integrators ask for at the point whose right-hand side they just evaluated.
         self._last: tuple[float, np.ndarray, np.ndarray] | None = None
         self._last_equation: tuple[np.ndarray, State, coupling.SystemEquation] | None = None
+        #: closure residual (m, rad) the last :meth:`closed` reached.
+        self.closure = 0.0
 
     def pack(self, state: State) -> np.ndarray:
         pose = state.pose
@@ -153,7 +155,7 @@ class _ObjectCoordinates:
         else:
             t_last, q_last, dq_last = self._last
             seed = q_last + dq_last * (t - t_last)
-        state, equation = self.system._closed_equation(
+        state, equation, self.closure = self.system._closed_equation(
             self.pose(coordinates), twist.copy(), qe.copy(), dqe.copy(), seed
         )
         self._last = (t, state.q, state.dq)
@@ -165,10 +167,6 @@ class _ObjectCoordinates:
         if self._last_equation is not None and np.array_equal(self._last_equation[0], y):
             return self._last_equation[1], self._last_equation[2]
         return self.closed(t, y)
-
-    def equation_at(self, t: float, y: np.ndarray) -> coupling.SystemEquation:
-        """Eq. (24) at ``y``: the one the last right-hand side built when it was at this ``y``."""
-        return self.closed_at(t, y)[1]
 
     def pose_rate(self, coordinates: np.ndarray, twist: np.ndarray) -> np.ndarray:
         if self.planar:
@@ -311,7 +309,8 @@ def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
         state, equation = coordinates.closed(t, y)  # one pass, as the right-hand side
         solution = system._direct_solution(equation, torques(t, state))
         power = solution.tau @ state.dq[system.actuated_dofs]
-        rows.append((state, solution, system.closure_residual(state), system.energy(state)["total"], power))
+        # the closure residual is the inverse kinematics' last error, and the object's inertia is the equation's
+        rows.append((state, solution, coordinates.closure, system._energy(state, equation.object_mass)["total"], power))
     states = [row[0] for row in rows]
     solutions = [row[1] for row in rows]
 

@@ -58,12 +58,14 @@ class State:
 @dataclass(frozen=True, slots=True)
 class _Closure:
     """What closing the loops computes on the way, for the equation that follows: the grasps' kinematics, the
-    selected grasp map G_L (c, n), the block-diagonal grasp Jacobian J_L (c, nq) at the closed q and its inverse."""
+    selected grasp map G_L (c, n), the block-diagonal grasp Jacobian J_L (c, nq) at the closed q and its inverse, and
+    the closure residual the inverse kinematics reached (:meth:`CooperativeSystem.closure_residual` at the state)."""
 
     grasps: coupling.GraspKinematics
     grasp_map: np.ndarray
     grasp_jacobian: np.ndarray
     grasp_jacobian_inverse: np.ndarray
+    residual: float
 
 
 @dataclass(frozen=True)
@@ -251,13 +253,15 @@ class CooperativeSystem:
         grasps = self._grasp_kinematics(pose[:3, :3], (self.basis @ twist)[3:], qe, dqe)
         grasp_jacobian = np.zeros((self.nq, self.nq))
         q = np.empty(self.nq)
+        residual = 0.0
         for i, (arm, sl, selection) in enumerate(zip(self.arms, self._joint_slices, self.selections, strict=True)):
-            q[sl], jacobian = arm._inverse_kinematics(self.grasp_target(i, pose, qe), seeds[i], selection)
+            q[sl], jacobian, arm_residual = arm._inverse_kinematics(self.grasp_target(i, pose, qe), seeds[i], selection)
             grasp_jacobian[sl, sl] = selection.T @ jacobian
+            residual = max(residual, arm_residual)
         inverse = self._grasp_jacobian_inverse(grasp_jacobian)
         grasp_map = self._selection.T @ grasps.grasp_maps.reshape(-1, self.dim + self.n_modes)
         dq = inverse @ (grasp_map @ np.concatenate((twist, dqe)))
-        return State(q, dq, pose, twist, qe, dqe), _Closure(grasps, grasp_map, grasp_jacobian, inverse)
+        return State(q, dq, pose, twist, qe, dqe), _Closure(grasps, grasp_map, grasp_jacobian, inverse, residual)
 
     def _grasp_kinematics(
         self, rotation: np.ndarray, omega: np.ndarray, qe: np.ndarray, dqe: np.ndarray
@@ -338,25 +342,19 @@ class CooperativeSystem:
 
     def _closed_equation(
         self, pose: np.ndarray, twist: np.ndarray, qe: np.ndarray, dqe: np.ndarray, q_guess: np.ndarray
-    ) -> tuple[State, coupling.SystemEquation]:
+    ) -> tuple[State, coupling.SystemEquation, float]:
         """Close the loops and build eq. (24) in one go (the simulation's right-hand side), for checked inputs:
         ``pose`` (4, 4), ``twist`` (dim,), ``qe``, ``dqe`` (N,), ``q_guess`` (nq,) IK seeds. The grasps' kinematics
-        and the grasp Jacobians of the inverse kinematics serve both."""
+        and the grasp Jacobians of the inverse kinematics serve both. Also returns the closure residual reached."""
         state, closure = self._close(pose, twist, qe, dqe, self.split_joints(q_guess))
-        return state, self._equation(state, closure, check=False)
+        return state, self._equation(state, closure, check=False), closure.residual
 
     def _equation(self, state: State, closure: _Closure | None, check: bool) -> coupling.SystemEquation:
         """Eq. (24) at ``state``, reusing ``closure`` when the state was just closed (else the grasp kinematics and
         Jacobians are computed here); ``check``: refuse a state whose loops are not closed."""
         rotation = state.pose[:3, :3]
         omega = (self.basis @ state.twist)[3:]
-        invariants = self.object.invariants
-        object_mass, object_bias = floating_frame_dynamics(
-            invariants, rotation, omega, state.qe, state.dqe, self.gravity, self.object.stiffness, self.object.damping
-        )
-        if self.motion == "planar":
-            rows = self._object_rows
-            object_mass, object_bias = object_mass[rows][:, rows], object_bias[rows]
+        object_mass, object_bias = self._object_dynamics(rotation, omega, state.qe, state.dqe)
         nq = self.nq
         arm_inertia = np.zeros((nq, nq))
         arm_bias = np.empty(nq)
@@ -392,6 +390,20 @@ class CooperativeSystem:
             self.actuated_dofs,
             self.dim,
         )
+
+    def _object_dynamics(
+        self, rotation: np.ndarray, omega: np.ndarray, qe: np.ndarray, dqe: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The object's eq. (8) on the motion basis, ``Tᵀ M T`` (n, n) and ``Tᵀ c`` (n,), for p's rotation (3, 3)
+        and ω (3,) in world axes and checked q_e, q̇_e (N,)."""
+        obj = self.object
+        mass, bias = floating_frame_dynamics(
+            obj.invariants, rotation, omega, qe, dqe, self.gravity, obj.stiffness, obj.damping
+        )
+        if self.motion == "planar":
+            rows = self._object_rows
+            return mass[rows][:, rows], bias[rows]
+        return mass, bias
 
     def _check_closure(
         self,
@@ -674,19 +686,23 @@ class CooperativeSystem:
 
         Potential energies are relative to each arm's root height and to p's origin at the world origin.
         """
+        object_mass, _ = self._object_dynamics(state.pose[:3, :3], (self.basis @ state.twist)[3:], state.qe, state.dqe)
+        return self._energy(state, object_mass)
+
+    def _energy(self, state: State, object_mass: np.ndarray) -> dict[str, float]:
+        """:meth:`energy` given the object's inertia of eq. (8) on the motion basis (n, n), e.g. the one
+        :class:`coopdyn.coupling.SystemEquation` holds at ``state``."""
         arm_kinetic = arm_potential = 0.0
         for arm, q, dq in zip(self.arms, self.split_joints(state.q), self.split_joints(state.dq), strict=True):
             arm_kinetic += pin.computeKineticEnergy(arm.model, arm.data, q, dq)
             arm_potential += pin.computePotentialEnergy(arm.model, arm.data, q)
         rotation, position = state.pose[:3, :3], state.pose[:3, 3]
-        omega = (self.basis @ state.twist)[3:]
-        object_mass, _ = self.object.newton_euler(rotation, omega, state.qe, state.dqe, np.zeros(3))
-        nu = np.concatenate((self.basis @ state.twist, state.dqe))
-        points = self.object.mass_points
-        deformed = points.position + np.einsum("kin,n->ki", points.phi_d, state.qe)
-        centre_of_mass = position + rotation @ (points.mass @ deformed) / points.mass.sum()
+        nu = np.concatenate((state.twist, state.dqe))
+        invariants = self.object.invariants
+        # Σ m_k ρ_k = s0 + S1 q_e: the deformed centre of mass, frame p.
+        centre_of_mass = position + rotation @ (invariants.s0 + invariants.S1 @ state.qe) / invariants.m
         object_kinetic = 0.5 * nu @ object_mass @ nu
-        object_potential = -points.mass.sum() * self.gravity @ centre_of_mass
+        object_potential = -invariants.m * self.gravity @ centre_of_mass
         elastic = 0.5 * state.qe @ self.object.stiffness @ state.qe
         parts = {
             "arm_kinetic": float(arm_kinetic),

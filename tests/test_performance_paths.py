@@ -198,7 +198,8 @@ def test_rigid_transform_check_agrees_with_numpy():
 def test_closed_equation_equals_state_from_object_then_equation(systems, case):
     system = systems[case]
     state = moving_state(system, np.random.default_rng(7))
-    closed, equation = system._closed_equation(state.pose, state.twist, state.qe, state.dqe, state.q)
+    closed, equation, residual = system._closed_equation(state.pose, state.twist, state.qe, state.dqe, state.q)
+    assert residual == system.closure_residual(closed)  # the IK's last error is the closure check's
     again = system.state_from_object(state.pose, state.twist, state.qe, state.dqe, q_guess=state.q)
     np.testing.assert_array_equal(closed.q, again.q)
     np.testing.assert_array_equal(closed.dq, again.dq)
@@ -217,7 +218,7 @@ def test_warm_started_inverse_kinematics_reaches_the_same_state(systems):
     np.testing.assert_allclose(warm.dq, cold.dq, rtol=1e-12, atol=1e-13)
     # the Jacobian the IK returns is the one the arm's terms give at the solution
     arm, selection = system.arms[0], system.selections[0]
-    q, jacobian = arm._inverse_kinematics(system.grasp_target(0, state.pose, state.qe), state.q[:3], selection)
+    q, jacobian, _ = arm._inverse_kinematics(system.grasp_target(0, state.pose, state.qe), state.q[:3], selection)
     np.testing.assert_array_equal(jacobian, arm.terms(q, np.zeros(3)).J)
 
 
@@ -246,10 +247,10 @@ def test_simulation_reuses_the_equation_of_the_last_right_hand_side(systems):
     coordinates.q_guess = state.q
     y = coordinates.pack(state)
     _, equation = coordinates.closed(0.0, y)
-    assert coordinates.equation_at(0.0, y.copy()) is equation
+    assert coordinates.closed_at(0.0, y.copy())[1] is equation
     moved = y.copy()
     moved[0] += 1e-6
-    fresh = coordinates.equation_at(0.0, moved)
+    fresh = coordinates.closed_at(0.0, moved)[1]
     assert fresh is not equation
     pose_coordinates, twist, qe, dqe = coordinates.split(moved)
     closed = system.state_from_object(coordinates.pose(pose_coordinates), twist, qe, dqe, q_guess=state.q)
