@@ -17,6 +17,7 @@ import argparse
 import importlib.metadata
 import os
 import platform
+import subprocess
 import sys
 import time
 import timeit
@@ -401,15 +402,18 @@ def simulation(sim_time: float, rtol: float, dt: float) -> str:
     )
 
 
-def exudyn_note() -> str:
+def exudyn_section() -> str:
+    """The Exudyn comparison (benchmarks/exudyn_flexible.py, timings and agreement, no reference runs), when the
+    optional Exudyn is installed; it runs in its own process."""
     try:
-        version = importlib.metadata.version("exudyn")
+        importlib.metadata.version("exudyn")
     except importlib.metadata.PackageNotFoundError:
-        return "## Exudyn\n\nExudyn is not installed (`pip install exudyn` — an optional benchmark dependency)."
-    return (
-        f"## Exudyn\n\nExudyn {version} is installed here, but the comparison scene (two 3R arms with PD-tracked "
-        "joints welded to a 16-element ANCF cable, implicit step 1e-4) is not written yet."
-    )
+        return "## Exudyn\n\nExudyn is not installed (`pip install -e '.[bench]'`, an optional benchmark dependency)."
+    script = Path(__file__).resolve().parent / "exudyn_flexible.py"
+    result = subprocess.run([sys.executable, str(script), "--no-references"], capture_output=True, text=True)
+    if result.returncode:
+        return f"## Exudyn\n\n`exudyn_flexible.py` failed:\n\n```\n{result.stderr.strip()}\n```"
+    return result.stdout.strip()
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -430,7 +434,7 @@ def main(argv: list[str] | None = None) -> None:
         "breakdown": lambda: breakdown(args.repeat),
         "constraint": lambda: constraint_dynamics(args.repeat),
         "simulation": lambda: simulation(args.sim_time, args.rtol, args.dt),
-        "exudyn": exudyn_note,
+        "exudyn": exudyn_section,
     }
     for part in parts:
         print(sections[part]() + "\n", flush=True)
