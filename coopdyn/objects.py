@@ -143,11 +143,6 @@ class FloatingFrameInvariants:
 _EPS9 = _EPS.reshape(3, 9)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b of two (3,) vectors (``np.cross`` costs ~50 µs on 3-vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def floating_frame_dynamics(
     inv: FloatingFrameInvariants,
     rotation: np.ndarray,
@@ -207,9 +202,10 @@ def floating_frame_dynamics(
     w_hat = pin.skew(wb)
     f_b = w_hat @ (w_hat @ s + 2.0 * first[1, :3])  # ω×(ω×s) + 2 ω×(S1 q̇_e)
     G = F_rates[1].reshape(3, 3).T  # Σ m (Φ_d q̇_e) ρᵀ
-    n_b = _cross(wb, i_body @ wb + first[1, 3:6]) + 2.0 * (wb * (G[0, 0] + G[1, 1] + G[2, 2]) - G @ wb)
+    n_b = w_hat @ (i_body @ wb + first[1, 3:6]) + 2.0 * (wb * (G[0, 0] + G[1, 1] + G[2, 2]) - G @ wb)
     X = second[1]  # X[(b, a), l] = Σ m Φ_d[a, l] (Φ_d q̇_e)_b
-    q_c = (w_hat @ w_hat).T.reshape(9) @ F + 2.0 * (w_hat.T.reshape(9) @ X)
+    # (ω̂ω̂)ᵀ = ω̂ω̂ and ω̂ᵀ = −ω̂: the flattened transposes the contractions need, without copies.
+    q_c = (w_hat @ w_hat).reshape(9) @ F - 2.0 * (w_hat.reshape(9) @ X)
     c = np.empty(6 + N)
     c[:3] = R @ f_b
     c[3:6] = R @ n_b
