@@ -54,7 +54,6 @@ except ImportError:
     )
 
 import numpy as np
-import scipy.integrate
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.append(str(ROOT))
@@ -221,22 +220,10 @@ class CoopdynRun:
 
 
 def run_coopdyn(system, state, tau, t_final: float, out_dt: float, rtol: float, atol: float) -> CoopdynRun:
-    """Simulate at ``rtol``, ``atol``; the solver's counts are read from the ``solve_ivp`` result."""
-    counts = {}
-    solve_ivp = scipy.integrate.solve_ivp
-
-    def counting(*args, **kwargs):
-        result = solve_ivp(*args, **kwargs)
-        counts.update(nfev=result.nfev, njev=result.njev, nlu=result.nlu)
-        return result
-
-    scipy.integrate.solve_ivp = counting
-    try:
-        start = time.perf_counter()
-        traj = coopdyn.simulate(system, state, lambda t, s: tau, t_final, out_dt, rtol=rtol, atol=atol)
-        wall = time.perf_counter() - start
-    finally:
-        scipy.integrate.solve_ivp = solve_ivp
+    """Simulate at ``rtol``, ``atol``; the solver's counts come with the trajectory."""
+    start = time.perf_counter()
+    traj = coopdyn.simulate(system, state, lambda t, s: tau, t_final, out_dt, rtol=rtol, atol=atol)
+    wall = time.perf_counter() - start
     origin = traj.pose[:, :3, 3]
     midpoint = np.array(
         [
@@ -246,7 +233,7 @@ def run_coopdyn(system, state, tau, t_final: float, out_dt: float, rtol: float, 
     )
     balance = float(np.max(np.abs(traj.energy - traj.energy[0] - (traj.work - traj.dissipated))))
     work = float(np.max(np.abs(traj.work)))
-    return CoopdynRun(wall, traj.t, origin[:, :2], midpoint[:, :2], balance, work, **counts)
+    return CoopdynRun(wall, traj.t, origin[:, :2], midpoint[:, :2], balance, work, traj.nfev, traj.njev, traj.nlu)
 
 
 def largest_distance(t: np.ndarray, path: np.ndarray, t_other: np.ndarray, other: np.ndarray) -> float:

@@ -51,6 +51,8 @@ class Trajectory:
         power: (T,) power of the actuated torques τ · q̇_a (W). work: (T,) ∫ τ · q̇_a dt (J) and dissipated: (T,)
         ∫ q̇_eᵀ D_ee q̇_e dt (J), integrated with the motion, so that ``energy − energy[0] == work − dissipated`` up
         to the integrator's tolerance (the energy balance).
+        method: the integrator used. nfev, njev, nlu: its work — right-hand sides, Jacobians and LU factorisations
+        (``solve_ivp``'s counts; the output samples are not included).
     """
 
     t: np.ndarray
@@ -71,6 +73,9 @@ class Trajectory:
     work: np.ndarray
     dissipated: np.ndarray
     method: str = ""
+    nfev: int = 0
+    njev: int = 0
+    nlu: int = 0
 
     def columns(self) -> dict[str, np.ndarray]:
         """Flat named columns (T,) for tables: pose as position and rotation vector, then every array."""
@@ -284,7 +289,8 @@ def simulate(
             bar.close()
     if not result.success:
         raise SimulationError(f"the integrator ({method}) failed at t = {result.t[-1]:.6g} s: {result.message}")
-    return _sample(system, coordinates, result.t, result.y.T, torques, method)
+    counts = {"nfev": result.nfev, "njev": result.njev, "nlu": result.nlu}
+    return _sample(system, coordinates, result.t, result.y.T, torques, method, counts)
 
 
 def _check_conditioning(system: CooperativeSystem, equation: coupling.SystemEquation, t: float, limit: float) -> None:
@@ -302,7 +308,7 @@ def _check_conditioning(system: CooperativeSystem, equation: coupling.SystemEqua
             )
 
 
-def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
+def _sample(system, coordinates, times, ys, torques, method: str, counts: dict[str, int]) -> Trajectory:
     rows = []
     coordinates._last = None  # the samples start again from t = 0: seed from the initial state, then predict
     for t, y in zip(times, ys, strict=True):
@@ -336,6 +342,7 @@ def _sample(system, coordinates, times, ys, torques, method) -> Trajectory:
         work=ys[:, -2].copy(),
         dissipated=ys[:, -1].copy(),
         method=method,
+        **counts,
     )
 
 

@@ -35,20 +35,6 @@ def integrator_inputs(monkeypatch, system, state, tau, method="Radau"):
     return captured["fun"], captured["jac"], captured["y0"]
 
 
-def solver_counts(monkeypatch):
-    """Record nfev, njev, nlu of every ``solve_ivp`` call into the returned dict."""
-    counts = {}
-    solve_ivp = scipy.integrate.solve_ivp
-
-    def counting(*args, **kwargs):
-        result = solve_ivp(*args, **kwargs)
-        counts.update(nfev=result.nfev, njev=result.njev, nlu=result.nlu)
-        return result
-
-    monkeypatch.setattr(scipy.integrate, "solve_ivp", counting)
-    return counts
-
-
 def moving_state(system, seed=0):
     """A closed state near the initial pose, moving: twist, elastic coordinates and rates all non-zero."""
     rng = np.random.default_rng(seed)
@@ -148,31 +134,29 @@ def test_stiff_rows_match_finite_differences(monkeypatch, moving):
         assert error(np.r_[twist, dqe], dqe) < 1e-6
 
 
-def test_holding_the_beam_still_takes_few_newton_iterations(monkeypatch):
+def test_holding_the_beam_still_takes_few_newton_iterations():
     """The flexible case at static equilibrium under its equilibrium torques, 1 s at the default tolerances: Radau
     takes long steps, and its Newton iterations converge (about 1000 right-hand sides and 32 Jacobians before the
     work and dissipation rows were in the Jacobian, about 85 and 4 with them)."""
     system = coopdyn.load(CASES / "flexible.toml")
     state, tau_eq = control.static_equilibrium(system, system.initial.pose)
-    counts = solver_counts(monkeypatch)
     trajectory = coopdyn.simulate(system, state, lambda t, s: tau_eq, 1.0, 0.1)
     assert trajectory.method == "Radau"
-    assert counts["nfev"] < 250, counts
-    assert counts["njev"] <= 10, counts
+    assert 0 < trajectory.nfev < 250, trajectory.nfev
+    assert 0 < trajectory.njev <= 10, trajectory.njev
     assert np.max(np.abs(trajectory.pose[:, :3, 3] - state.pose[:3, 3])) < 1e-9  # it does hold still
 
 
-def test_a_torque_step_at_a_loose_tolerance_stays_accurate(monkeypatch):
+def test_a_torque_step_at_a_loose_tolerance_stays_accurate():
     """1 N·m step on arm 1's shoulder for 0.2 s at rtol 1e-4, atol 1e-6 (the accuracy-matched tolerance of
     benchmarks/exudyn_flexible.py) against rtol 1e-6, atol 1e-8: the beam's material midpoint agrees within 0.3 µm
     and the energy balance holds to 1e-5 of the work, in a few hundred right-hand sides."""
     system = coopdyn.load(CASES / "flexible.toml")
     state, tau_eq = control.static_equilibrium(system, system.initial.pose)
-    counts = solver_counts(monkeypatch)
     runs = {}
     for rtol, atol in ((1e-4, 1e-6), (1e-6, 1e-8)):
         trajectory = coopdyn.simulate(system, state, lambda t, s: tau_eq + STEP, 0.2, 0.005, rtol=rtol, atol=atol)
-        runs[rtol] = (trajectory, dict(counts))
+        runs[rtol] = (trajectory, {"nfev": trajectory.nfev})
     midpoints = {rtol: material_midpoint(system, trajectory) for rtol, (trajectory, _) in runs.items()}
     assert np.linalg.norm(midpoints[1e-4][-1] - midpoints[1e-4][0]) > 5e-4  # the beam moves (~1 mm)
     assert np.max(np.linalg.norm(midpoints[1e-4] - midpoints[1e-6], axis=1)) < 3e-7
