@@ -37,6 +37,9 @@ TorqueFunction = Callable[[float, State], np.ndarray]
 STIFF_OMEGA = 2.0e4
 #: Condition number of an arm's grasp Jacobian L_iᵀ J_i at which a run stops (approaching a singularity).
 MAX_CONDITION = 1.0e6
+#: Largest move of a joint (rad or m) from its predicted position q + q̇ Δt to the closed one: a larger move means the
+#: inverse kinematics converged to another branch of the closed chain (an elbow flipped), and the run stops.
+MAX_JOINT_JUMP = 0.5
 
 
 @dataclass(frozen=True)
@@ -163,9 +166,24 @@ class _ObjectCoordinates:
         state, equation, self.closure = self.system._closed_equation(
             self.pose(coordinates), twist.copy(), qe.copy(), dqe.copy(), seed
         )
+        self._check_branch(t, seed, state.q)
         self._last = (t, state.q, state.dq)
         self._last_equation = (y.copy(), state, equation)
         return state, equation
+
+    def _check_branch(self, t: float, seed: np.ndarray, q: np.ndarray) -> None:
+        """:class:`SimulationError` when a joint moved more than ``MAX_JOINT_JUMP`` from its prediction ``seed``."""
+        jump = np.abs(q - seed)
+        if jump.max() <= MAX_JOINT_JUMP:
+            return
+        worst = int(np.argmax(jump))
+        for arm, sl in zip(self.system.arms, self.system._joint_slices, strict=True):
+            if sl.start <= worst < sl.stop:
+                raise SimulationError(
+                    f"the run stopped at t = {t:.6g} s: the inverse kinematics of arm {arm.name!r} moved joint "
+                    f"{arm.joint_names[worst - sl.start]!r} by {jump[worst]:.3g} from its prediction (limit "
+                    f"{MAX_JOINT_JUMP:g}): it jumped to another branch of the closed chain"
+                )
 
     def closed_at(self, t: float, y: np.ndarray) -> tuple[State, coupling.SystemEquation]:
         """:meth:`closed`, reusing the last right-hand side's pass when it was at this ``y``."""
@@ -222,8 +240,9 @@ def simulate(
         max_condition: stop with :class:`SimulationError` as soon as an arm's grasp Jacobian ``L_iᵀ J_i`` is this
             ill-conditioned (approaching a singularity), instead of creeping into it in ever smaller steps.
     Raises:
-        SimulationError: the run diverged, approached a singular or unreachable configuration, or torques were not
-            finite (the message gives the time and the cause).
+        SimulationError: the run diverged, approached a singular or unreachable configuration, its inverse
+            kinematics jumped to another branch of the closed chain, or torques were not finite (the message gives the
+            time and the cause).
     """
     if not (np.isfinite(t_final) and np.isfinite(dt) and t_final > 0 and 0 < dt <= t_final):
         raise SimulationError(f"need 0 < dt <= t_final, finite; got t_final={t_final!r}, dt={dt!r}")

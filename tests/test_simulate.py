@@ -110,3 +110,19 @@ def test_simulation_errors_are_clear():
         coopdyn.simulate(system, state, lambda t, s: np.zeros(3), 0.1, 0.01)
     with pytest.raises(coopdyn.SimulationError, match="dt"):
         coopdyn.simulate(system, state, zero_torque(system), 0.1, -1.0)
+
+
+def test_a_branch_jump_of_the_inverse_kinematics_stops_the_run():
+    """Closing the loops from a prediction q + q̇ Δt, a joint that lands far from it (beyond MAX_JOINT_JUMP) means
+    the inverse kinematics found another branch of the chain (an elbow flip): the run stops and names the joint."""
+    from coopdyn.simulate import MAX_JOINT_JUMP, _ObjectCoordinates
+
+    system = load(CASES / "rigid.toml")
+    coordinates = _ObjectCoordinates(system)
+    seed = system.initial_state().q
+    coordinates._check_branch(0.1, seed, seed + 0.9 * MAX_JOINT_JUMP)  # a large but continuous move passes
+    moved = seed.copy()
+    moved[4] += 2.0 * MAX_JOINT_JUMP  # arm 2's second joint
+    arm = system.arms[1]
+    with pytest.raises(coopdyn.SimulationError, match=rf"t = 0.1 s.*{arm.name!r}.*{arm.joint_names[1]!r}.*branch"):
+        coordinates._check_branch(0.1, seed, moved)
