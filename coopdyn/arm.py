@@ -564,6 +564,7 @@ class Arm:
 
     def _set_base(self, value: np.ndarray) -> None:
         self._base = _check_pose(value, f"arm {self.name!r}: base", ConfigError)
+        self._base_inverse = np.linalg.inv(self._base)
         self._R6 = scipy.linalg.block_diag(self._base[:3, :3], self._base[:3, :3])
 
     @property
@@ -600,10 +601,6 @@ class Arm:
                 f"arm {self.name!r}: {arg} is not finite at {', '.join(self.joint_names[i] for i in bad)}: {x}"
             )
         return x
-
-    def _world(self, v6: np.ndarray) -> np.ndarray:
-        """Rotate a 6-row motion quantity (vector or matrix) from root to world axes: ``blockdiag(R_b, R_b) v6``."""
-        return self._R6 @ v6
 
     # ---- kinematics and dynamics -----------------------------------------------------------------------------
 
@@ -659,14 +656,15 @@ class Arm:
     # ---- inverse kinematics ----------------------------------------------------------------------------------
 
     def _error_and_jacobian(self, q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World pose error ``e`` (6,) (:func:`_pose_error`), ``E`` (6, nv) with ``de/dq = −E``, and the
-        grasp-frame Jacobian ``J`` (6, nv), world axes, at ``q``."""
+        """Pose error ``e`` (6,) (:func:`_pose_error`), ``E`` (6, nv) with ``de/dq = −E``, and the grasp-frame
+        Jacobian ``J`` (6, nv) at ``q``, all in the axes of the arm's **root**, for a ``target`` (4, 4) given in
+        the root frame (``base⁻¹ @ world target``). Rotated by the base, they are the world ones: the base's
+        rotation carries ``[Δp; log3(R* Rᵀ)]``, ``J`` and ``Jlog3(R* Rᵀ) J_ω`` alike."""
         model, data, f = self.model, self.data, self.ee_frame_id
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacement(model, data, f)
-        J = self._world(pin.getFrameJacobian(model, data, f, _LWA))
-        pose = self._base @ data.oMf[f].homogeneous
-        e, R_err = _pose_error(pose, target)
+        J = pin.getFrameJacobian(model, data, f, _LWA)
+        e, R_err = _pose_error(data.oMf[f].homogeneous, target)
         # d/dt R_err = R_err (−ω)^, so d log3(R_err) = −Jlog3(R_err) ω.
         E = J.copy()
         E[3:] = pin.Jlog3(R_err) @ J[3:]
@@ -712,13 +710,16 @@ class Arm:
     ) -> tuple[np.ndarray, np.ndarray, float]:
         """:meth:`inverse_kinematics` for checked inputs; returns ``q`` (nv,), the grasp Jacobian ``J`` (6, nv)
         (world axes) at it, which closing the loops needs next, and the residual reached, ``max |Lᵀ e|`` (m, rad)."""
+        # Newton in the root's axes, on the world-selected error Lᵀ R6 e_root (one product fewer per evaluation).
+        target = self._base_inverse @ target
+        selection = L.T @ self._R6
         e, E, J = self._error_and_jacobian(q, target)
-        e_L = L.T @ e
+        e_L = selection @ e
         r = math.sqrt(e_L @ e_L)
         iterations = 0
         while r > tol and iterations < max_iter:
             iterations += 1
-            E_L = L.T @ E
+            E_L = selection @ E
             H = E_L.T @ E_L + 1e-3 * r * self._eye  # (Eᵀ E + λ² I) dq = Eᵀ e, λ² = 1e-3 |e_L|
             _, step, info = _POSV(H, E_L.T @ e_L, lower=False, overwrite_a=True)
             if info != 0:  # pragma: no cover - H is SPD by construction (λ² > 0 while r > tol)
@@ -726,7 +727,7 @@ class Arm:
             for alpha in _BACKTRACKING:  # accept the first step that lowers |e_L|
                 q_new = pin.integrate(self.model, q, alpha * step)
                 e_new, E_new, J_new = self._error_and_jacobian(q_new, target)
-                e_L_new = L.T @ e_new
+                e_L_new = selection @ e_new
                 r_new = math.sqrt(e_L_new @ e_L_new)
                 if r_new < r:
                     break
@@ -734,7 +735,7 @@ class Arm:
                 break  # no descent: a (local) minimum of |e_L| above tol
             q, e_L, E, J, r = q_new, e_L_new, E_new, J_new, r_new
         if r <= tol:
-            return q, J, float(np.abs(e_L).max())
+            return q, self._R6 @ J, float(np.abs(e_L).max())
         raise KinematicsError(
             f"arm {self.name!r}: inverse kinematics failed after {iterations} iterations: residual "
             f"|Lᵀ e| = {r:.3e} > tol = {tol:.1e} "

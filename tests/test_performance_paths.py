@@ -138,8 +138,10 @@ def test_joint_space_assembly_equals_the_papers_operational_form(systems, case):
     ):
         op = operational_terms(arm.terms(q, dq), L, arm.actuated, arm.name)
         sl, tau_sl = system._joint_slices[i], system._tau_slices[i]
-        np.testing.assert_allclose(equation.operational_inertia()[sl, sl], op.A_x, rtol=1e-12, atol=0)
-        np.testing.assert_allclose(equation.actuated_map[sl, tau_sl], op.J_a_inv_T, rtol=1e-12, atol=1e-14)
+        # relative to each matrix's scale, as below (entries near zero carry the cancellation of the large ones)
+        A_x, J_a_inv_T = equation.operational_inertia()[sl, sl], equation.actuated_map[sl, tau_sl]
+        assert np.max(np.abs(A_x - op.A_x)) <= 1e-12 * np.max(np.abs(op.A_x))
+        assert np.max(np.abs(J_a_inv_T - op.J_a_inv_T)) <= 1e-12 * np.max(np.abs(op.J_a_inv_T))
         wrench_map = kin.grasp_maps[i].T @ L  # W_i L_i, eq. (16)
         mass += wrench_map @ op.A_x @ wrench_map.T
         bias += wrench_map @ (op.A_x @ (L.T @ kin.drifts[i]) + op.c_x)
@@ -199,7 +201,8 @@ def test_closed_equation_equals_state_from_object_then_equation(systems, case):
     system = systems[case]
     state = moving_state(system, np.random.default_rng(7))
     closed, equation, residual = system._closed_equation(state.pose, state.twist, state.qe, state.dqe, state.q)
-    assert residual == system.closure_residual(closed)  # the IK's last error is the closure check's
+    # the IK's last error is the closure check's (computed in the root's axes there: equal to rounding of the pose)
+    assert abs(residual - system.closure_residual(closed)) <= 1e-15
     again = system.state_from_object(state.pose, state.twist, state.qe, state.dqe, q_guess=state.q)
     np.testing.assert_array_equal(closed.q, again.q)
     np.testing.assert_array_equal(closed.dq, again.dq)
