@@ -8,10 +8,10 @@ by the last closed state advanced by its joint velocities (``q + q̇ Δt``: one 
 coordinates: planar ``(x, y, θ)``; spatial position plus a unit quaternion ``(x, y, z, w)`` renormalised at every
 read.
 
-Stiff objects (beams with kHz modes) are integrated with Radau, given an analytic approximation of the stiff part of
-the Jacobian: the elastic forces ``K q_e + D q̇_e`` through the system inertia of eq. (24), and the rates of the work
-and dissipation integrals (:func:`_stiff_jacobian`). Finite differences of the right-hand side at the integrator's
-default increments would resolve the inverse-kinematics rounding and stall the Newton iterations.
+Stiff objects (beams with kHz modes) are integrated with Radau, given the Jacobian of :func:`_jacobian`: kinematic
+identities, central differences of the direct model (the loops closed, the torque law and eq. (24)) with increments
+well above the inverse-kinematics rounding — the integrator's own finite differences, at ~1e-8 increments, would
+resolve that rounding and stall the Newton iterations — and the exact rows of the work and dissipation integrals.
 """
 
 from __future__ import annotations
@@ -263,7 +263,8 @@ def simulate(
             )
         return tau
 
-    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+    def accelerations(t: float, y: np.ndarray) -> tuple[State, np.ndarray, np.ndarray]:
+        """The closed state at ``y``, the torques there and ``ν̇ = [V̇_p; q̈_e]`` (the direct model)."""
         try:
             current, equation = coordinates.closed(t, y)
             _check_conditioning(system, equation, t, max_condition)
@@ -275,6 +276,10 @@ def simulate(
             raise SimulationError(f"the run stopped at t = {t:.6g} s: {error}") from error
         if not np.all(np.isfinite(dnu)):
             raise SimulationError(f"the run diverged at t = {t:.6g} s (non-finite accelerations)")
+        return current, tau, dnu
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        current, tau, dnu = accelerations(t, y)
         if bar is not None:
             bar.update(max(0.0, t - bar.n))
         pose_coordinates, twist, _, dqe = coordinates.split(y)
@@ -292,7 +297,7 @@ def simulate(
 
     options = {}
     if method in ("Radau", "BDF", "LSODA"):
-        options["jac"] = lambda t, y: _stiff_jacobian(system, coordinates, torques, t, y)
+        options["jac"] = lambda t, y: _jacobian(system, coordinates, accelerations, t, y)
     tolerance = np.full(y0.shape, atol)
     if system.n_modes:
         # q̇_e ≈ ω q_e: scale the velocity tolerances so that every mode is resolved to the same relative accuracy.
@@ -365,29 +370,36 @@ def _sample(system, coordinates, times, ys, torques, method: str, counts: dict[s
     )
 
 
-def _stiff_jacobian(
-    system: CooperativeSystem, coordinates: _ObjectCoordinates, torques: TorqueFunction, t: float, y: np.ndarray
+#: Relative increment of the finite differences of the accelerations in :func:`_jacobian` (absolute below 1):
+#: far above the inverse kinematics' rounding (~1e-13), far below the motion.
+JACOBIAN_INCREMENT = 1e-6
+
+
+def _jacobian(
+    system: CooperativeSystem,
+    coordinates: _ObjectCoordinates,
+    accelerations: Callable[[float, np.ndarray], tuple[State, np.ndarray, np.ndarray]],
+    t: float,
+    y: np.ndarray,
 ) -> np.ndarray:
-    """Approximate ∂ẏ/∂y at ``y``, for the Newton iterations of the implicit integrators.
+    """∂ẏ/∂y at ``y`` for the Newton iterations of the implicit integrators.
 
     Rows, for ``y = [pose coordinates, V_p, q_e, q̇_e, work, dissipated]``:
 
     * pose and q_e: the kinematic identities (planar ``(ẋ, ẏ, θ̇) = V_p``; spatial ``ṗ = v``, the quaternion rows
       left out);
-    * V̇_p, q̈_e: the elastic forces ``K q_e + D q̇_e`` through the inverse of the total inertia of eq. (24),
-      ``−M⁻¹[:, e] K`` and ``−M⁻¹[:, e] D`` — the stiff part. For the paper's beam it matches central differences
-      of the right-hand side to 1e-5 at rest and, while the beam moves, its stiff block to 1e-3 (the arms'
-      configuration follows q_e; the velocity-dependent terms are left out);
+    * V̇_p, q̈_e: central differences of the direct model (``accelerations``: closing the loops, the torque law and
+      eq. (24)) in every coordinate but the two integrals, with increments ``JACOBIAN_INCREMENT · max(1, |y_j|)``.
+      They hold the elastic forces through the inertia and, unlike that stiff part alone, the dependence on the
+      pose and on a torque law that feeds back the state: for the PD-tracked lift of the paper's flexible case
+      (benchmarks/run.py, rtol 1e-6) Radau then needs 5 Jacobians and 1144 right-hand sides instead of 119 and
+      2496, at 2 (dim + N) model evaluations per Jacobian;
     * work, dissipated: ``∂(τ·q̇_a)/∂ν = W_s τ`` (τ·q̇_a = (W_s τ)·ν at a given configuration) and
       ``∂(q̇_eᵀ D q̇_e)/∂q̇_e = 2 D q̇_e``. Without these two rows the Newton increments of the work lag one
       iteration behind the velocities' while its tolerance is as tight as theirs (atol, in J, for |W_s τ| of tens
       of N): once the steps exceed a few ms, Radau reads the lag as divergence — Newton failures, halved steps and
       new Jacobians (about 80 failures in 48 steps for the paper's flexible case held still for 1 s at the default
       tolerances, 3 in 6 with them).
-
-    Also left out: the dependence of the accelerations on the pose (entries of a few s⁻² for the paper's cases) and
-    of the torques on the state (a feedback law). Finite differences for them did not reduce the number of
-    right-hand sides, held, stepped or PD-tracked (``coopdyn reproduce``'s lift).
     """
     n_pose, dim, n_modes = coordinates.n_pose, system.dim, system.n_modes
     size = y.size  # the last two (work, dissipated) do not feed back: zero columns
@@ -400,14 +412,18 @@ def _stiff_jacobian(
     else:
         jacobian[:3, n_pose : n_pose + 3] = np.eye(3)
     jacobian[qe_rows, dqe_rows] = np.eye(n_modes)
-    state, equation = coordinates.closed_at(t, y)
+    _, tau, _ = accelerations(t, y)
+    equation = coordinates.closed_at(t, y)[1]  # the pass accelerations just made
     velocities = np.r_[twist_rows, dqe_rows]
-    jacobian[size - 2, velocities] = equation.Ws @ torques(t, state)
-    if n_modes:
-        elastic_columns = np.linalg.inv(equation.mass)[:, dim:]
-        jacobian[np.ix_(velocities, np.r_[qe_rows])] = -elastic_columns @ system.object.stiffness
-        jacobian[np.ix_(velocities, np.r_[dqe_rows])] = -elastic_columns @ system.object.damping
-        jacobian[size - 1, dqe_rows] = 2.0 * system.object.damping @ y[dqe_rows]
+    jacobian[size - 2, velocities] = equation.Ws @ tau
+    jacobian[size - 1, dqe_rows] = 2.0 * system.object.damping @ y[dqe_rows]
+    for j in range(size - 2):
+        increment = JACOBIAN_INCREMENT * max(1.0, abs(y[j]))
+        plus, minus = y.copy(), y.copy()
+        plus[j] += increment
+        minus[j] -= increment
+        jacobian[velocities, j] = (accelerations(t, plus)[2] - accelerations(t, minus)[2]) / (2.0 * increment)
+    coordinates.closed(t, y)  # leave the loops closed at y: the next right-hand side is seeded from here
     return jacobian
 
 

@@ -106,32 +106,36 @@ def test_work_and_dissipation_rows_match_finite_differences(monkeypatch, case):
 
 
 @pytest.mark.parametrize("moving", [False, True])
-def test_stiff_rows_match_finite_differences(monkeypatch, moving):
-    """The elastic forces through the inertia, −M⁻¹[:, e] K and −M⁻¹[:, e] D, against central differences of the
-    right-hand side (q_e by 1e-7, q̇_e by 1e-6) for the paper's beam (22 modes, up to 18 kHz): the linearisation at
-    rest in the sag under a torque step, and the stiff block while the beam moves."""
+def test_acceleration_rows_match_finite_differences(monkeypatch, moving):
+    """The Jacobian's V̇_p and q̈_e rows (central differences of the direct model, increments 1e-6) against central
+    differences of the right-hand side with other increments (pose and twist by 1e-7, q_e by 1e-8, q̇_e by 1e-5),
+    for the paper's beam (22 modes, up to 18 kHz) under a torque step: at rest in the sag, and while the beam
+    moves (where the stiff part alone, −M⁻¹[:, e] K, missed the arms' configuration following q_e by 1e-3)."""
     system = coopdyn.load(CASES / "flexible.toml")
     state, tau_eq = control.static_equilibrium(system, system.initial.pose)
     if moving:
         state = moving_state(system)
     fun, jac, y = integrator_inputs(monkeypatch, system, state, tau_eq + STEP)
-    _, twist, qe, dqe, _, _ = blocks(system, y)
+    n_pose, twist, qe, dqe, _, _ = blocks(system, y)
     steps = np.zeros(y.size)
-    steps[qe], steps[dqe] = 1e-7, 1e-6
+    steps[:n_pose], steps[twist], steps[qe], steps[dqe] = 3e-6, 3e-6, 3e-7, 3e-5
     numeric = finite_differences(fun, y, steps)
     fun(0.0, y)
     analytic = jac(0.0, y)
+    rows = np.r_[twist, dqe]
 
-    def error(rows, columns):
-        return relative(analytic[np.ix_(rows, columns)], numeric[np.ix_(rows, columns)])
+    def error(columns):
+        exact, approximate = numeric[np.ix_(rows, columns)], analytic[np.ix_(rows, columns)]
+        return np.abs(approximate - exact).max() / max(np.abs(exact).max(), 1e-12)
 
-    if moving:
-        # Left out: the arms' configuration following q_e and the velocity-dependent (Coriolis, centripetal)
-        # terms, which are of the order of the modal damping 2ζω at these rates.
-        assert error(dqe, qe) < 1e-3
-    else:
-        assert error(np.r_[twist, dqe], qe) < 1e-4
-        assert error(np.r_[twist, dqe], dqe) < 1e-6
+    # Measured: at rest 7e-7 (pose), 0 (twist: both exactly zero), 4e-10 (q_e), 5e-10 (q̇_e); moving 2e-3, 1.2e-3,
+    # 3e-8, 8e-7. The pose and twist columns of a moving state carry the inverse kinematics' rounding (|e| <= 1e-12
+    # on ∂V̇/∂pose of 2e4) through both sets of differences: a per-mille Jacobian, ample for Newton.
+    pose_tolerance = 1e-2 if moving else 1e-5
+    assert error(np.arange(n_pose)) < pose_tolerance
+    assert error(twist) < pose_tolerance
+    assert error(qe) < 1e-5
+    assert error(dqe) < 1e-5
 
 
 def test_holding_the_beam_still_takes_few_newton_iterations():
