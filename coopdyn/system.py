@@ -286,7 +286,10 @@ class CooperativeSystem:
             inverse, bound = None, math.inf
         if not bound <= MAX_JACOBIAN_CONDITION:
             for arm, sl in zip(self.arms, self._joint_slices, strict=True):
-                _check_conditioning(grasp_jacobian[sl, sl], arm.name, MAX_JACOBIAN_CONDITION)
+                try:
+                    _check_conditioning(grasp_jacobian[sl, sl], arm.name, MAX_JACOBIAN_CONDITION)
+                except KinematicsError as error:
+                    raise KinematicsError(f"{self.name}: {error} ({arm.urdf_path})") from None
             if inverse is None:  # pragma: no cover - an exactly singular LU has an infinite condition number
                 raise KinematicsError(f"{self.name}: the grasp Jacobians are singular at this configuration")
         return inverse
@@ -373,7 +376,7 @@ class CooperativeSystem:
             grasps = self._grasp_kinematics(rotation, omega, state.qe, state.dqe)
             grasp_map = self._selection.T @ grasps.grasp_maps.reshape(-1, self.dim + self.n_modes)
             if check:
-                self._check_closure(state, poses, grasps, grasp_jacobian, grasp_map)
+                self._check_closure(state, poses, grasp_jacobian, grasp_map)
             inverse = self._grasp_jacobian_inverse(grasp_jacobian)
         else:
             grasps, grasp_map, inverse = closure.grasps, closure.grasp_map, closure.grasp_jacobian_inverse
@@ -409,7 +412,6 @@ class CooperativeSystem:
         self,
         state: State,
         poses: list[np.ndarray],
-        grasps: coupling.GraspKinematics,
         grasp_jacobian: np.ndarray,
         grasp_map: np.ndarray,
     ) -> None:
@@ -616,11 +618,10 @@ class CooperativeSystem:
                 )
             reduced = coupling.reduced_rigid_model(equation)
             jsys = coupling.rank_revealing(reduced.J_sys_inv_T, RANK_RTOL)
-            jsys_rank = jsys.rank
-            if jsys_rank < self.dim:
+            if jsys.rank < self.dim:
                 raise DynamicsError(
-                    f"{self.name}: J_sys^{{-T}} has rank {jsys_rank} < {self.dim}: the {self.n_actuated} actuated "
-                    f"joints cannot impose an arbitrary object acceleration; only a {jsys_rank}-dimensional "
+                    f"{self.name}: J_sys^{{-T}} has rank {jsys.rank} < {self.dim}: the {self.n_actuated} actuated "
+                    f"joints cannot impose an arbitrary object acceleration; only a {jsys.rank}-dimensional "
                     f"subspace is achievable"
                 )
             tau = jsys.solve(reduced.A @ dtwist + reduced.c)  # eq. (28), J_sys⁺

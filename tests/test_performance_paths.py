@@ -100,7 +100,8 @@ def test_grasp_jacobian_inverse_matches_inv_and_names_the_singular_arm(systems):
     singular = jacobian.copy()
     second = system._joint_slices[1]
     singular[second.start + 5, second] = singular[second.start + 4, second] * (1 + 1e-13)  # arm 2 loses a rank
-    with pytest.raises(coopdyn.KinematicsError, match=rf"{system.arms[1].name!r}.*condition number"):
+    arm = system.arms[1]
+    with pytest.raises(coopdyn.KinematicsError, match=rf"{arm.name!r}.*condition number.*{arm.urdf_path.name}"):
         system._grasp_jacobian_inverse(singular)
 
 
