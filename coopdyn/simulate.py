@@ -226,8 +226,8 @@ def simulate(
         system: the cooperative system.
         state: initial closed state (e.g. :meth:`CooperativeSystem.initial_state`).
         tau_fn: ``tau_fn(t, state) -> (a,)`` actuated torques, a function of its arguments only: the integrator
-            calls it at trial points and rejected steps, and differences it for its Jacobian, so a law with internal
-            state (an integral term updated per call) must carry that state in the object's coordinates instead.
+            calls it at trial points and rejected steps, and differences it for its Jacobian, so a law that updates
+            internal state on each call (an integral term accumulated per call) would be corrupted.
         t_final: duration (s).
         dt: output step (s).
         method: ``"auto"`` (DOP853, or Radau when the fastest elastic mode exceeds ``STIFF_OMEGA``), or any
