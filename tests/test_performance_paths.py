@@ -160,7 +160,9 @@ def test_spd_solve_equals_scipy_cholesky():
     factor = scipy.linalg.cho_factor(matrix * scale[:, None] * scale[None, :], check_finite=False)
     expected = scale[:, None] * scipy.linalg.cho_solve(factor, scale[:, None] * rhs, check_finite=False)
     np.testing.assert_array_equal(coupling._spd_solve(matrix, rhs), expected)
-    np.testing.assert_array_equal(coupling._spd_solve(matrix, rhs[:, 0]), expected[:, 0])
+    # One right-hand side against scipy's one-column solve: BLAS may order a 1- and a 4-column solve differently.
+    column = scale * scipy.linalg.cho_solve(factor, scale * rhs[:, 0], check_finite=False)
+    np.testing.assert_array_equal(coupling._spd_solve(matrix, rhs[:, 0]), column)
     with pytest.raises(coopdyn.DynamicsError, match="not positive definite"):
         coupling._spd_solve(-matrix, rhs)
 
