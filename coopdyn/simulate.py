@@ -375,6 +375,10 @@ def _sample(system, coordinates, times, ys, torques, method: str, counts: dict[s
 #: Relative increment of the finite differences of the accelerations in :func:`_jacobian` (absolute below 1):
 #: far above the inverse kinematics' rounding (~1e-13), far below the motion.
 JACOBIAN_INCREMENT = 1e-6
+#: The same in the velocity columns (V_p, q̇_e): at a given configuration the model is quadratic in the velocities,
+#: so central differences are exact but for the torque law's curvature, and the larger increment divides the
+#: accelerations' rounding (~4e-9 for the paper's beam, cond(M) ~1.5e9) by 100: columns to ~1e-4, not ~1e-2.
+VELOCITY_INCREMENT = 1e-4
 
 
 def _jacobian(
@@ -391,7 +395,8 @@ def _jacobian(
     * pose and q_e: the kinematic identities (planar ``(ẋ, ẏ, θ̇) = V_p``; spatial ``ṗ = v``, the quaternion rows
       left out);
     * V̇_p, q̈_e: central differences of the direct model (``accelerations``: closing the loops, the torque law and
-      eq. (24)) in every coordinate but the two integrals, with increments ``JACOBIAN_INCREMENT · max(1, |y_j|)``.
+      eq. (24)) in every coordinate but the two integrals, with increments ``JACOBIAN_INCREMENT · max(1, |y_j|)``
+      (``VELOCITY_INCREMENT`` in the velocity columns).
       They hold the elastic forces through the inertia and, unlike that stiff part alone, the dependence on the
       pose and on a torque law that feeds back the state: for the PD-tracked lift of the paper's flexible case
       (benchmarks/run.py, rtol 1e-6) Radau then needs 5 Jacobians and 1144 right-hand sides instead of 119 and
@@ -419,8 +424,10 @@ def _jacobian(
     velocities = np.r_[twist_rows, dqe_rows]
     jacobian[size - 2, velocities] = equation.Ws @ tau
     jacobian[size - 1, dqe_rows] = 2.0 * system.object.damping @ y[dqe_rows]
+    relative = np.full(size - 2, JACOBIAN_INCREMENT)
+    relative[velocities] = VELOCITY_INCREMENT
     for j in range(size - 2):
-        increment = JACOBIAN_INCREMENT * max(1.0, abs(y[j]))
+        increment = relative[j] * max(1.0, abs(y[j]))
         plus, minus = y.copy(), y.copy()
         plus[j] += increment
         minus[j] -= increment

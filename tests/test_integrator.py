@@ -107,10 +107,11 @@ def test_work_and_dissipation_rows_match_finite_differences(monkeypatch, case):
 
 @pytest.mark.parametrize("moving", [False, True])
 def test_acceleration_rows_match_finite_differences(monkeypatch, moving):
-    """The Jacobian's V̇_p and q̈_e rows (central differences of the direct model, increments 1e-6) against central
-    differences of the right-hand side with other increments (pose and twist by 1e-7, q_e by 1e-8, q̇_e by 1e-5),
-    for the paper's beam (22 modes, up to 18 kHz) under a torque step: at rest in the sag, and while the beam
-    moves (where the stiff part alone, −M⁻¹[:, e] K, missed the arms' configuration following q_e by 1e-3)."""
+    """The Jacobian's V̇_p and q̈_e rows (central differences of the direct model, increments 1e-6, 1e-4 in the
+    velocities) against central differences of the right-hand side with other increments (pose by 3e-6, twist by
+    1e-4, q_e by 3e-7, q̇_e by 3e-5), for the paper's beam (22 modes, up to 18 kHz) under a torque step: at rest in
+    the sag, and while the beam moves (where the stiff part alone, −M⁻¹[:, e] K, missed the arms' configuration
+    following q_e by 1e-3)."""
     system = coopdyn.load(CASES / "flexible.toml")
     state, tau_eq = control.static_equilibrium(system, system.initial.pose)
     if moving:
@@ -118,7 +119,7 @@ def test_acceleration_rows_match_finite_differences(monkeypatch, moving):
     fun, jac, y = integrator_inputs(monkeypatch, system, state, tau_eq + STEP)
     n_pose, twist, qe, dqe, _, _ = blocks(system, y)
     steps = np.zeros(y.size)
-    steps[:n_pose], steps[twist], steps[qe], steps[dqe] = 3e-6, 3e-6, 3e-7, 3e-5
+    steps[:n_pose], steps[twist], steps[qe], steps[dqe] = 3e-6, 1e-4, 3e-7, 3e-5
     numeric = finite_differences(fun, y, steps)
     fun(0.0, y)
     analytic = jac(0.0, y)
@@ -128,14 +129,14 @@ def test_acceleration_rows_match_finite_differences(monkeypatch, moving):
         exact, approximate = numeric[np.ix_(rows, columns)], analytic[np.ix_(rows, columns)]
         return np.abs(approximate - exact).max() / max(np.abs(exact).max(), 1e-12)
 
-    # Measured: at rest 7e-7 (pose), 0 (twist: both exactly zero), 4e-10 (q_e), 5e-10 (q̇_e); moving 2e-3, 1.2e-3,
-    # 3e-8, 8e-7. The pose and twist columns of a moving state carry the inverse kinematics' rounding (|e| <= 1e-12
-    # on ∂V̇/∂pose of 2e4) through both sets of differences: a per-mille Jacobian, ample for Newton.
-    pose_tolerance = 1e-2 if moving else 1e-5
-    assert error(np.arange(n_pose)) < pose_tolerance
-    assert error(twist) < pose_tolerance
+    # Measured: at rest 3e-7 (pose), 0 (twist: both exactly zero), 5e-10 (q_e), 3e-10 (q̇_e); moving (seeds 0–3)
+    # <= 2.4e-3, 1.6e-4, 1.6e-8, 4.7e-8. The pose columns of a moving state carry the inverse kinematics' and the
+    # solve's rounding (accelerations to ~4e-9, cond(M) ~1.5e9) through both sets of 1e-6 differences: a per-mille
+    # Jacobian, ample for Newton. The model is quadratic in the velocities, so their columns take large increments.
+    assert error(np.arange(n_pose)) < (1e-2 if moving else 1e-5)
+    assert error(twist) < (1e-3 if moving else 1e-5)
     assert error(qe) < 1e-5
-    assert error(dqe) < 1e-5
+    assert error(dqe) < 1e-6
 
 
 def test_holding_the_beam_still_takes_few_newton_iterations():
