@@ -131,7 +131,9 @@ def test_flexible_inverse_imposes_object_acceleration(systems):
         dtwist = rng.standard_normal(3)
         solution = system.inverse_solution(state, dtwist)
         back, back_e = system.direct_dynamics(state, solution.tau)
-        assert np.max(np.abs(back - dtwist)) < 1e-10
+        # A round trip through eq. (24) loses cond(M) ε ≈ 1.5e9 × 2.2e-16 ≈ 3e-7 at worst; measured over 200 random
+        # ν̇ at each of these states: ≤ 3e-10 (V̇_p) and ≤ 4.5e-10 relative (q̈_e), with numpy or compiled assembly.
+        assert np.max(np.abs(back - dtwist)) < 1e-9
         assert relative(back_e, solution.ddqe) < 1e-9
         # eq. (24) holds for the (τ, V̇_p, q̈_e) the inverse model returns (backward error).
         equation = system.equation(state)
