@@ -144,49 +144,37 @@ def breakdown(repeat: int, case: str = "flexible") -> str:
     system = load(CASES / f"{case}.toml")
     state = moving_state(system)
     tau = system.inverse_dynamics(state, np.zeros(system.dim))
-    equation = system.equation(state, check=False)
     rotation, omega = state.pose[:3, :3], (system.basis @ state.twist)[3:]
     obj = system.object
     splits = list(zip(system.arms, system.split_joints(state.q), system.split_joints(state.dq), strict=True))
-    grasp_drift = system._selection.T @ system._grasp_kinematics(rotation, omega, state.qe, state.dqe).drifts.ravel()
-    assembly_args = (
-        equation.mass,
-        equation.bias,
-        equation.grasp_map,
-        grasp_drift,
-        equation.arm_inertia,
-        equation.arm_bias,
-        equation.grasp_jacobian,
-        equation.grasp_jacobian_inverse,
-        equation.joint_drift,
-        equation.actuated,
-        system.dim,
-    )
+    arguments = system._compiled_arguments(state, check=False)
+    checked = system._compiled_arguments(state, check=True)
     stages = [
         ("Pinocchio floor (the calls alone)", pinocchio_floor(system, state)),
+        ("arms: Pinocchio calls + arrays (A, c, J, J̇q̇, pose)", lambda: [a._joint_space(q, v) for a, q, v in splits]),
+        ("arms + the compiled pass's arguments", lambda: system._compiled_arguments(state, check=False)),
         (
-            "arms: Pinocchio calls + arrays (A, c, J, J̇q̇, pose)",
-            lambda: [a._joint_space(q, v, True) for a, q, v in splits],
-        ),
-        (
-            "object: eq. (8) (floating frame, invariants)",
+            "  in it: eq. (8) (floating frame, invariants), alone",
             lambda: floating_frame_dynamics(
                 obj.invariants, rotation, omega, state.qe, state.dqe, system.gravity, obj.stiffness, obj.damping
             ),
         ),
         (
-            "grasp kinematics: G_i, h_i (eqs. (14)–(15))",
+            "  in it: grasp kinematics G_i, h_i (eqs. (14)–(15)), alone",
             lambda: system._grasp_kinematics(rotation, omega, state.qe, state.dqe),
         ),
-        ("J_L⁻¹ with its conditioning check", lambda: system._grasp_jacobian_inverse(equation.grasp_jacobian)),
-        ("assembly of eq. (24): Kᵀ A K, Kᵀ (A d + c), W_s", lambda: coupling.system_equation(*assembly_args)),
-        ("Cholesky solve for ν̇", lambda: coupling.solve_direct(equation, tau)),
-        ("eq. (24), unchecked (all of the above + glue)", lambda: system.equation(state, check=False)),
+        (
+            "compiled pass: eqs. (8), (14)–(15), J_L⁻¹, (24), 14 arrays out",
+            lambda: coupling.equation_arrays(*arguments),
+        ),
+        ("compiled direct pass: + checks, Cholesky, ν̇ out", lambda: coupling.direct_arrays(tau, 1e-6, *checked)),
+        ("eq. (24), unchecked (arms + compiled pass + glue)", lambda: system.equation(state, check=False)),
         ("state checks (shapes, finiteness, pose, closure, eq. (14))", None),
         ("direct_dynamics (checked, public API)", lambda: system.direct_dynamics(state, tau)),
     ]
     times = {name: best_time(fn, repeat) for name, fn in stages if fn is not None}
-    times[stages[8][0]] = best_time(lambda: system.equation(state), repeat) - times[stages[7][0]]
+    checks, unchecked = stages[8][0], stages[7][0]
+    times[checks] = best_time(lambda: system.equation(state), repeat) - times[unchecked]
     floor = times[stages[0][0]]
     rows = [[name, f"{times[name] * 1e6:.1f}", f"{times[name] / floor:.1f}×"] for name, _ in stages]
     return (

@@ -511,9 +511,7 @@ class Arm:
         self.nv: int = model.nv
         self.joint_names: list[str] = [model.names[j] for j in range(1, model.njoints)]
         self.ee_frame_id: int = model.getFrameId(ee_frame)
-        self._zero = np.zeros(model.nv)
         self._eye = np.eye(model.nv)
-        self._lower = np.tri(model.nv, k=-1, dtype=bool)  # strictly lower triangle
 
         passive_names = [passive] if isinstance(passive, str) else list(passive)
         is_passive = np.zeros(self.nv, dtype=bool)
@@ -620,34 +618,27 @@ class Arm:
 
     def _terms(self, q: np.ndarray, dq: np.ndarray) -> ArmTerms:
         """:meth:`terms` for already checked float ``(nv,)`` vectors."""
-        A, c, drift, J, pose = self._joint_space(q, dq, full=True)
-        _read_only(A, c, J, drift, pose)  # all fresh arrays, none a view of pin.Data
-        return ArmTerms(A=A, c=c, J=J, drift=drift, pose=pose)
+        A, c, drift, J, pose = self._joint_space(q, dq)
+        terms = ArmTerms(A=A.copy(), c=c.copy(), J=self._R6 @ J, drift=self._R6 @ drift, pose=self._base @ pose)
+        _read_only(terms.A, terms.c, terms.J, terms.drift, terms.pose)  # all fresh arrays, none a view of pin.Data
+        return terms
 
     def _joint_space(
-        self, q: np.ndarray, dq: np.ndarray, full: bool
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
-        """The hot path of :meth:`terms`: ``A`` (m, m), ``c`` (m,), ``J̇ q̇`` (6,), and with ``full`` also ``J``
-        (6, m) and the grasp pose (4, 4) (else None for both), world axes, fresh arrays, for checked ``q``, ``dq``.
+        self, q: np.ndarray, dq: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The hot path of :meth:`terms`, in the axes of the arm's **root** (rotate by :attr:`base` for the world):
+        ``A`` (m, m), ``c`` (m,), ``J̇ q̇`` (6,), ``J`` (6, m) and the grasp pose (4, 4), for checked ``q``, ``dq``.
 
-        The Pinocchio calls are the ones the model needs and nothing else: ``forwardKinematics`` at q̈ = 0 (for the
-        drift), ``computeJointJacobians`` (``full`` only: a closed simulation step has J from its inverse
-        kinematics), ``crba``, ``nonLinearEffects``.
+        ``A`` and ``c`` are views of ``pin.Data``, valid until the next Pinocchio call on this arm. One
+        ``computeAllTerms`` pass gives A (both triangles), c, the joint Jacobians and the accelerations at q̈ = 0,
+        from which the frame's Jacobian and classical acceleration (the drift, eq. (10)) are read.
         """
         model, data, f = self.model, self.data, self.ee_frame_id
-        # J̇ q̇: classical acceleration of the grasp-frame origin at q̈ = 0 (eq. (10)).
-        pin.forwardKinematics(model, data, q, dq, self._zero)
-        drift = self._R6 @ pin.getFrameClassicalAcceleration(model, data, f, _LWA).vector
-        J = pose = None
-        if full:
-            pin.updateFramePlacement(model, data, f)
-            pose = self._base @ data.oMf[f].homogeneous
-            pin.computeJointJacobians(model, data, q)
-            J = self._R6 @ pin.getFrameJacobian(model, data, f, _LWA)
-        A = pin.crba(model, data, q).copy()
-        np.copyto(A, A.T, where=self._lower)  # CRBA fills the upper triangle
-        c = pin.nonLinearEffects(model, data, q, dq).copy()
-        return A, c, drift, J, pose
+        pin.computeAllTerms(model, data, q, dq)
+        pose = pin.updateFramePlacement(model, data, f).homogeneous  # its return: 2 µs less than data.oMf[f]
+        drift = pin.getFrameClassicalAcceleration(model, data, f, _LWA).vector
+        J = pin.getFrameJacobian(model, data, f, _LWA)
+        return data.M, data.nle, drift, J, pose
 
     def operational_terms(self, terms: ArmTerms, selection: str | np.ndarray) -> OperationalTerms:
         """:func:`operational_terms` of this arm (its actuated joints and name)."""
@@ -662,9 +653,9 @@ class Arm:
         rotation carries ``[Δp; log3(R* Rᵀ)]``, ``J`` and ``Jlog3(R* Rᵀ) J_ω`` alike."""
         model, data, f = self.model, self.data, self.ee_frame_id
         pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacement(model, data, f)
+        pose = pin.updateFramePlacement(model, data, f).homogeneous
         J = pin.getFrameJacobian(model, data, f, _LWA)
-        e, R_err = _pose_error(data.oMf[f].homogeneous, target)
+        e, R_err = _pose_error(pose, target)
         # d/dt R_err = R_err (−ω)^, so d log3(R_err) = −Jlog3(R_err) ω.
         E = J.copy()
         E[3:] = pin.Jlog3(R_err) @ J[3:]

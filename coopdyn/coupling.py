@@ -35,17 +35,24 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
+from coopdyn._compiled import (
+    as_compiled,
+    cholesky,
+    cholesky_solve,
+    cross,
+    exp3,
+    matmul,
+    matvec,
+    rotate6,
+    small_rotation_log,
+)
 from coopdyn.errors import DynamicsError
-from coopdyn.objects import PLANAR_AXES
-
-_POTRF, _POTRS = scipy.linalg.lapack.get_lapack_funcs(("potrf", "potrs"), (np.empty((1, 1)),))
-# skew(r).ravel() == r[_SKEW_INDEX] * _SKEW_SIGN, for many r at once.
-_SKEW_INDEX = np.array([0, 2, 1, 2, 0, 0, 1, 0, 0])
-_SKEW_SIGN = np.array([0.0, -1.0, 1.0, 1.0, 0.0, -1.0, -1.0, 1.0, 0.0])
+from coopdyn.objects import PLANAR_AXES, _floating_frame
 
 
 def motion_basis(motion: str) -> np.ndarray:
@@ -108,23 +115,36 @@ def grasp_kinematics(
     ``[v_p + ω × r + R Φ_d q̇_e; ω + R Φ_r q̇_e]`` (eq. (4)). Differentiating (eq. (15)) gives the drift in full:
     ``h = [ω × (ω × r) + 2 ω × (R Φ_d q̇_e); ω × (R Φ_r q̇_e)]`` — the centripetal term, the Coriolis term of the
     elastic velocity (one ω × from ṙ, one from the rotating Φ_d), and the rotation of Φ_r with the object.
+    Compiled (:func:`_grasp_kinematics`).
     """
+    levers, grasp_maps, drifts = _grasp_kinematics(
+        *(np.ascontiguousarray(a, dtype=float) for a in (rotation, omega, points, modes, qe, dqe, basis))
+    )
+    return GraspKinematics(levers=levers, grasp_maps=grasp_maps, drifts=drifts)
+
+
+@numba.njit(cache=True)
+def _grasp_kinematics(rotation, omega, points, modes, qe, dqe, basis):
+    """:func:`grasp_kinematics` for C-contiguous float64 arrays: ``(levers, grasp_maps, drifts)``."""
     n_grasps, _, n_modes = modes.shape
     dim = basis.shape[1]
-    world_modes = (rotation @ modes.reshape(2 * n_grasps, 3, n_modes)).reshape(n_grasps, 6, n_modes)  # R Φ(i)
-    levers = (points + modes[:, :3] @ qe) @ rotation.T
-    elastic_velocity = world_modes @ dqe  # [R Φ_d q̇_e; R Φ_r q̇_e] per grasp
-    omega_hat_t = pin.skew(omega).T  # rows: x @ ω̂ᵀ = ω × x
-    drifts = np.empty((n_grasps, 6))
-    drifts[:, :3] = (levers @ omega_hat_t + 2.0 * elastic_velocity[:, :3]) @ omega_hat_t
-    drifts[:, 3:] = elastic_velocity[:, 3:] @ omega_hat_t
+    levers = np.empty((n_grasps, 3))
     grasp_maps = np.empty((n_grasps, 6, dim + n_modes))
-    # ⁱS_p B = [[B_v − r̂ B_ω], [B_ω]] (screw_transform(lever) @ basis without forming the 6 × 6 transforms).
-    lever_hats = (levers[:, _SKEW_INDEX] * _SKEW_SIGN).reshape(n_grasps, 3, 3)  # r̂_i
-    grasp_maps[:, :3, :dim] = basis[:3] - lever_hats @ basis[3:]
-    grasp_maps[:, 3:, :dim] = basis[3:]
-    grasp_maps[:, :, dim:] = world_modes
-    return GraspKinematics(levers=levers, grasp_maps=grasp_maps, drifts=drifts)
+    drifts = np.empty((n_grasps, 6))
+    world_modes = np.empty((6, n_modes))  # R Φ(i)
+    for i in range(n_grasps):
+        world_modes[:3] = matmul(rotation, modes[i, :3])
+        world_modes[3:] = matmul(rotation, modes[i, 3:])
+        lever = matvec(rotation, points[i] + matvec(modes[i, :3], qe))  # r = R (u + Φ_d q_e)
+        elastic_velocity = matvec(world_modes, dqe)  # [R Φ_d q̇_e; R Φ_r q̇_e]
+        levers[i] = lever
+        drifts[i, :3] = cross(omega, cross(omega, lever) + 2.0 * elastic_velocity[:3])
+        drifts[i, 3:] = cross(omega, elastic_velocity[3:])
+        for k in range(dim):  # ⁱS_p B = [[B_v − r̂ B_ω], [B_ω]]
+            grasp_maps[i, :3, k] = basis[:3, k] - cross(lever, basis[3:, k])
+            grasp_maps[i, 3:, k] = basis[3:, k]
+        grasp_maps[i, :, dim:] = world_modes
+    return levers, grasp_maps, drifts
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,34 +156,34 @@ class SystemEquation:
         mass: (n, n) total inertia of object and arms in the object's coordinates (symmetric positive definite).
         bias: (n,) velocity, gravity and elastic terms of object and arms.
         Ws: (n, a) system Jacobian ``[J_p^{-T}; J_e^{-T}]`` (eqs. (19)–(20)).
-        dim: rigid-body dimension of the object's motion.
         object_mass: (n, n) the object's own inertia of eq. (8) on the motion basis, ``Tᵀ M T``.
         grasp_map: (c, n) ``G_L = Lᵀ G``, the selected grasp twists ``L_iᵀ V_i = G_L ν``; row block i is
             ``(W_i L_i)ᵀ`` (eqs. (14), (16)).
         grasp_drift: (c,) ``L_iᵀ h_i`` stacked.
         joint_map: (nq, n) ``K = J_L⁻¹ G_L``: the arms' joint velocities ``q̇ = K ν``.
         joint_offset: (nq,) ``d = J_L⁻¹ (Lᵀ h − Lᵀ J̇ q̇)``: the arms' joint accelerations ``q̈ = K ν̇ + d``.
-        arm_inertia: (nq, nq) ``blockdiag(A_i)``. arm_bias: (nq,) the arms' ``c_i`` (Coriolis, gravity).
         grasp_jacobian: (c, nq) ``J_L = blockdiag(L_iᵀ J_i)``. grasp_jacobian_inverse: (nq, c) its inverse.
         joint_drift: (c,) ``L_iᵀ J̇_i q̇_i`` stacked.
+        arm_inertia: (nq, nq) ``blockdiag(A_i)``. arm_bias: (nq,) the arms' ``c_i`` (Coriolis, gravity).
         actuated: (a,) indices into nq of the actuated joints, in the order of τ.
+        dim: rigid-body dimension of the object's motion.
     """
 
     mass: np.ndarray
     bias: np.ndarray
     Ws: np.ndarray
-    dim: int
     object_mass: np.ndarray
     grasp_map: np.ndarray
     grasp_drift: np.ndarray
     joint_map: np.ndarray
     joint_offset: np.ndarray
-    arm_inertia: np.ndarray
-    arm_bias: np.ndarray
     grasp_jacobian: np.ndarray
     grasp_jacobian_inverse: np.ndarray
     joint_drift: np.ndarray
+    arm_inertia: np.ndarray
+    arm_bias: np.ndarray
     actuated: np.ndarray
+    dim: int
 
     @property
     def actuated_map(self) -> np.ndarray:
@@ -214,30 +234,173 @@ def system_equation(
         joint_drift: (c,) ``L_iᵀ J̇_i q̇_i``.
         actuated: (a,) indices into nq of the actuated joints.
         dim: rigid-body dimension of the object's motion.
+
+    Compiled (:func:`_assemble`, which :meth:`coopdyn.CooperativeSystem.equation` runs inside one compiled pass).
     """
-    joint_map = grasp_jacobian_inverse @ grasp_map  # K: q̇ = K ν
-    joint_offset = grasp_jacobian_inverse @ (grasp_drift - joint_drift)  # d: q̈ = K ν̇ + d
-    mass = object_mass + joint_map.T @ (arm_inertia @ joint_map)  # Σ W_iL A_xi W_iLᵀ = Kᵀ A K
-    mass += mass.T
-    mass *= 0.5
-    bias = object_bias + joint_map.T @ (arm_inertia @ joint_offset + arm_bias)  # Σ W_iL (A_xi L_iᵀ h_i + c_xi)
-    return SystemEquation(
-        mass=mass,
-        bias=bias,
-        Ws=joint_map[actuated].T,  # [W_iL J̄ᵀ_ai], eqs. (19)–(20)
-        dim=dim,
-        object_mass=object_mass,
-        grasp_map=grasp_map,
-        grasp_drift=grasp_drift,
-        joint_map=joint_map,
-        joint_offset=joint_offset,
-        arm_inertia=arm_inertia,
-        arm_bias=arm_bias,
-        grasp_jacobian=grasp_jacobian,
-        grasp_jacobian_inverse=grasp_jacobian_inverse,
-        joint_drift=joint_drift,
-        actuated=actuated,
+    object_mass, object_bias, grasp_map, grasp_drift, arm_inertia, arm_bias, inverse, joint_drift = (
+        np.ascontiguousarray(a, dtype=float)
+        for a in (
+            object_mass,
+            object_bias,
+            grasp_map,
+            grasp_drift,
+            arm_inertia,
+            arm_bias,
+            grasp_jacobian_inverse,
+            joint_drift,
+        )
     )
+    actuated = np.ascontiguousarray(actuated, dtype=np.int64)
+    joint_map, joint_offset, mass, bias, ws = _assemble(
+        object_mass, object_bias, grasp_map, grasp_drift, arm_inertia, arm_bias, inverse, joint_drift, actuated
+    )
+    grasp_jacobian = np.asarray(grasp_jacobian, dtype=float)
+    terms = (mass, bias, ws, object_mass, grasp_map, grasp_drift, joint_map, joint_offset)
+    return SystemEquation(*terms, grasp_jacobian, inverse, joint_drift, arm_inertia, arm_bias, actuated, dim)
+
+
+@numba.njit(cache=True)
+def _assemble(object_mass, object_bias, grasp_map, grasp_drift, arm_inertia, arm_bias, inverse, joint_drift, actuated):
+    """:func:`system_equation`'s products: ``(K, d, mass, bias, W_s)``."""
+    joint_map = matmul(inverse, grasp_map)  # K = J_L⁻¹ G_L: q̇ = K ν
+    joint_offset = matvec(inverse, grasp_drift - joint_drift)  # d: q̈ = K ν̇ + d
+    mass = object_mass + matmul(joint_map.T, matmul(arm_inertia, joint_map))  # Σ W_iL A_xi W_iLᵀ = Kᵀ A K
+    mass = 0.5 * (mass + mass.T)
+    # Σ W_iL (A_xi L_iᵀ h_i + c_xi)
+    bias = object_bias + matvec(joint_map.T, matvec(arm_inertia, joint_offset) + arm_bias)
+    ws = np.ascontiguousarray(joint_map[actuated].T)  # [W_iL J̄ᵀ_ai], eqs. (19)–(20)
+    return joint_map, joint_offset, mass, bias, ws
+
+
+@numba.njit(cache=True)
+def _equation_terms(
+    invariants,
+    stiffness,
+    damping,
+    gravity,
+    object_rows,
+    points,
+    modes,
+    basis,
+    selection,
+    offsets,
+    actuated,
+    grasp_frames,
+    pose,
+    twist,
+    qe,
+    dqe,
+    dq,
+    arm_inertias,
+    arm_biases,
+    arm_drifts,
+    arm_jacobians,
+    arm_poses,
+    bases,
+    check,
+):
+    """Eq. (24) in one compiled pass, from the arms' Pinocchio terms in their roots' axes.
+
+    Args (C-contiguous, writable; float64 unless said):
+        invariants: :attr:`coopdyn.objects.FloatingFrameInvariants.kernel_arrays`; stiffness, damping (N, N);
+            gravity (3,) world; object_rows: (n,) int64, the rows of eq. (8) on the motion basis (n = dim + N).
+        points, modes: the grasps' (n_arms, 3) points and (n_arms, 6, N) modes (:func:`grasp_kinematics`);
+            basis: (6, dim); selection: (6 n_arms, c) ``blockdiag(L_i)``; offsets: (n_arms + 1,) int64, of each
+            arm's joints in nq (and rows in c: non-redundant arms); actuated: (a,) int64 indices into nq;
+            grasp_frames: (n_arms, 4, 4) grasp frames in p.
+        pose: (4, 4) world pose of p; twist: (dim,); qe, dqe: (N,); dq: (nq,) the arms' joint velocities.
+        arm_inertias, arm_biases, arm_drifts, arm_jacobians, arm_poses, bases: tuples over the arms, C-contiguous
+            (Pinocchio's own arrays): ``A_i`` (m_i, m_i) (symmetric: its transpose will do), ``c_i`` (m_i,),
+            ``J̇_i q̇_i`` (6,), ``J_i`` (6, m_i), the grasp frame's pose (4, 4) — all in the arm's root axes
+            (LOCAL_WORLD_ALIGNED) — and the root's world pose (4, 4).
+        check: also return the closure residuals (else zeros).
+
+    Returns ``(terms, checks, bound)``: ``terms`` the fields of :class:`SystemEquation` in its order up to
+    ``arm_bias`` (``SystemEquation(*terms, actuated, dim)``); ``checks`` (3, n_arms): per arm the selected pose error
+    (``inf`` where it is too large to be estimated here: see :func:`coopdyn._compiled.small_rotation_log`),
+    ``max |L_iᵀ J_i q̇_i − L_iᵀ G_i ν|`` and ``max |L_iᵀ G_i ν|`` (eq. (14)), zeros without ``check``; ``bound`` =
+    ``‖J_L‖_F ‖J_L⁻¹‖_F``, an upper bound of every arm's κ₂. Raises ``np.linalg.LinAlgError`` when J_L is singular.
+    """
+    rotation = np.ascontiguousarray(pose[:3, :3])
+    omega = matvec(basis, twist)[3:]
+    full_mass, full_bias = _floating_frame(*invariants, rotation, omega, qe, dqe, gravity, stiffness, damping)
+    n = object_rows.size
+    object_mass = np.empty((n, n))
+    object_bias = np.empty(n)
+    for a in range(n):  # Tᵀ M T, Tᵀ c: B's columns are unit vectors
+        object_bias[a] = full_bias[object_rows[a]]
+        for b in range(n):
+            object_mass[a, b] = full_mass[object_rows[a], object_rows[b]]
+    levers, grasp_maps, drifts = _grasp_kinematics(rotation, omega, points, modes, qe, dqe, basis)
+    grasp_map = matmul(selection.T, grasp_maps.reshape(-1, n))  # G_L = Lᵀ G
+    grasp_drift = matvec(selection.T, drifts.reshape(-1))  # Lᵀ h
+
+    n_arms = offsets.size - 1
+    nq = offsets[n_arms]
+    arm_inertia = np.zeros((nq, nq))  # blockdiag(A_i)
+    arm_bias = np.empty(nq)
+    grasp_jacobian = np.zeros((nq, nq))  # J_L = blockdiag(L_iᵀ J_i), world axes
+    joint_drift = np.empty(nq)  # L_iᵀ J̇_i q̇_i
+    closure = np.zeros(n_arms)
+    for i in range(n_arms):
+        lo, hi = offsets[i], offsets[i + 1]
+        arm_inertia[lo:hi, lo:hi] = arm_inertias[i]
+        arm_bias[lo:hi] = arm_biases[i]
+        base = bases[i][:3, :3]
+        selection_t = selection[6 * i : 6 * i + 6, lo:hi].T
+        grasp_jacobian[lo:hi, lo:hi] = matmul(selection_t, rotate6(base, arm_jacobians[i]))
+        joint_drift[lo:hi] = matvec(selection_t, rotate6(base, arm_drifts[i].reshape(6, 1))[:, 0])
+        if check:  # L_iᵀ [p* − p; log3(R* Rᵀ)] against the deformed grasp frame R exp3(Φ_r q_e) R_Gi at p + r_i
+            arm_pose = arm_poses[i]
+            arm_rotation = matmul(base, arm_pose[:3, :3])
+            elastic = exp3(matvec(modes[i, 3:], qe))  # the grasp frame's elastic rotation
+            target = matmul(matmul(rotation, elastic), grasp_frames[i, :3, :3])
+            error = np.empty(6)
+            error[:3] = pose[:3, 3] + levers[i] - (matvec(base, arm_pose[:3, 3]) + bases[i][:3, 3])
+            error[3:] = small_rotation_log(matmul(target, arm_rotation.T))
+            closure[i] = np.abs(matvec(selection_t, error)).max() if np.isfinite(error[3:]).all() else np.inf
+    inverse = np.linalg.inv(grasp_jacobian)
+    bound = np.sqrt(np.sum(grasp_jacobian**2) * np.sum(inverse**2))
+    joint_map, joint_offset, mass, bias, ws = _assemble(
+        object_mass, object_bias, grasp_map, grasp_drift, arm_inertia, arm_bias, inverse, joint_drift, actuated
+    )
+    checks = np.zeros((3, n_arms))  # closure, velocity mismatch, velocity scale
+    checks[0] = closure
+    if check:
+        nu = np.concatenate((twist, dqe))
+        object_twists = matvec(grasp_map, nu)
+        mismatch = np.abs(matvec(grasp_jacobian, dq) - object_twists)
+        for i in range(n_arms):
+            checks[1, i] = mismatch[offsets[i] : offsets[i + 1]].max()
+            checks[2, i] = np.abs(object_twists[offsets[i] : offsets[i + 1]]).max()
+    terms = (mass, bias, ws, object_mass, grasp_map, grasp_drift, joint_map, joint_offset)
+    return (*terms, grasp_jacobian, inverse, joint_drift, arm_inertia, arm_bias), checks, bound
+
+
+@numba.njit(cache=True)
+def equation_arrays(*arguments):
+    """Eq. (24) from Python: :func:`_equation_terms`' ``(terms, checks, bound)`` for its arguments."""
+    return _equation_terms(*arguments)
+
+
+@numba.njit(cache=True)
+def direct_arrays(tau, closure_tol, *arguments):
+    """The direct model in the same pass: ``(dnu, closed, bound, status)`` for actuated torques ``tau`` (a,) and
+    :func:`_equation_terms`' ``arguments``. ``dnu`` ν̇ (n,), by a Cholesky solve of eq. (24); ``closed`` whether
+    every closure estimate is within ``closure_tol`` (the pose; the velocity relative to ``1 + max |L_iᵀ G_i ν|``);
+    ``status`` 0, or 1 when the total inertia is not positive definite, 2 when ν̇ is not finite. Only ν̇ crosses
+    back into Python (each returned array costs ~1 µs to hand over)."""
+    terms, checks, bound = _equation_terms(*arguments)
+    mass, bias, ws = terms[0], terms[1], terms[2]
+    closed = True
+    for i in range(checks.shape[1]):
+        if not (checks[0, i] <= closure_tol and checks[1, i] <= closure_tol * (1.0 + checks[2, i])):
+            closed = False
+    factor, scaling, positive = cholesky(mass)
+    if not positive:
+        return np.empty(0), closed, bound, 1
+    dnu = cholesky_solve(factor, scaling, (matvec(ws, tau) - bias).reshape(-1, 1)).reshape(-1)
+    return dnu, closed, bound, 0 if np.isfinite(dnu).all() else 2
 
 
 def solve_direct(equation: SystemEquation, tau: np.ndarray) -> np.ndarray:
@@ -250,27 +413,27 @@ def _spd_solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return _spd_factor(matrix).solve(rhs)
 
 
+_NOT_POSITIVE = "the total inertia of eq. (24) is not positive definite (a singular configuration?)"
+
+
 @dataclass(frozen=True)
 class _SPDFactor:
-    """Cholesky factor (LAPACK ``potrf``, upper) of ``D A D`` with the Jacobi scaling ``D = diag(|A_ii|^-1/2)``."""
+    """Cholesky factor ``L`` (lower) of ``D A D`` with the Jacobi scaling ``D = diag(|A_ii|^-1/2)``
+    (:func:`coopdyn._compiled.cholesky`)."""
 
     factor: np.ndarray
     scale: np.ndarray
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """``A⁻¹ rhs`` (n,) or (n, k) (``potrs`` on the scaled system)."""
-        weights = self.scale if rhs.ndim == 1 else self.scale[:, None]
-        solution, _ = _POTRS(self.factor, weights * rhs, lower=False)
-        return weights * solution
+        """``A⁻¹ rhs`` (n,) or (n, k)."""
+        columns = as_compiled(rhs).reshape(rhs.shape[0], -1)
+        return cholesky_solve(self.factor, self.scale, columns).reshape(rhs.shape)
 
 
 def _spd_factor(matrix: np.ndarray) -> _SPDFactor:
-    # Jacobi scaling keeps the mixed-unit (m, rad, modal) system well-equilibrated before the Cholesky. LAPACK is
-    # called directly: scipy.linalg.cho_factor / cho_solve are these same two calls behind ~10 µs of checks.
-    scale = 1.0 / np.sqrt(np.abs(matrix.diagonal()))
-    factor, info = _POTRF(matrix * scale[:, None] * scale, lower=False, clean=False)
-    if info != 0:
-        raise DynamicsError("the total inertia of eq. (24) is not positive definite (a singular configuration?)")
+    factor, scale, positive = cholesky(as_compiled(matrix))
+    if not positive:
+        raise DynamicsError(_NOT_POSITIVE)
     return _SPDFactor(factor, scale)
 
 

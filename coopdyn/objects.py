@@ -15,12 +15,14 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 import scipy.linalg
 import trimesh
 
+from coopdyn._compiled import as_compiled, cross, matmul, matvec
 from coopdyn.errors import ModelError, StateError
 from coopdyn.flexible import sections as _sections
 from coopdyn.flexible.assembly import BeamFE, assemble_beam, quadrature_points
@@ -33,14 +35,6 @@ PLANAR_AXES = (0, 1, 5)
 
 DEFAULT_N_MODES = 4
 """Modes kept by :class:`BeamObject` when neither ``n_modes`` nor ``max_frequency_hz`` is given."""
-
-_EPS = np.zeros((3, 3, 3))
-_EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
-_EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
-
-
-_EYE3 = np.eye(3)
-_EYE3.setflags(write=False)
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -124,23 +118,15 @@ class FloatingFrameInvariants:
         )
 
     @cached_property
-    def flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Matrix forms for the hot path: P1 as (9, N); ``[S1; H1; P1]`` as (15, N), the maps linear in q_e (or
-        q̇_e); P2 as (N, 9 N), row n holding ``P2[:, :, n, :]`` (contracting its third index from the left)."""
+    def kernel_arrays(self) -> tuple:
+        """The invariants as the compiled eq. (8) takes them (:func:`coopdyn._compiled.as_compiled` copies, not to be
+        modified): ``m, s0, S1, P0``, P1 as (9, N), P2 as (N, 9 N) — row n holding ``P2[:, :, n, :]`` (contracting
+        its third index from the left) — ``J0, H1, Mee``."""
         n = self.S1.shape[1]
         p1 = self.P1.reshape(9, n)
-        linear = np.vstack((self.S1, self.H1, p1))
-        return p1, linear, np.ascontiguousarray(self.P2.transpose(2, 0, 1, 3)).reshape(n, 9 * n)
-
-    @cached_property
-    def mass_block(self) -> np.ndarray:
-        """``m I₃`` (3, 3), the translational block of eq. (8)'s inertia (read-only)."""
-        block = self.m * np.eye(3)
-        block.setflags(write=False)
-        return block
-
-
-_EPS9 = _EPS.reshape(3, 9)
+        p2 = self.P2.transpose(2, 0, 1, 3).reshape(n, 9 * n)
+        arrays = [as_compiled(a) for a in (self.s0, self.S1, self.P0, p1, p2, self.J0, self.H1, self.Mee)]
+        return (float(self.m), *arrays)
 
 
 def floating_frame_dynamics(
@@ -170,47 +156,74 @@ def floating_frame_dynamics(
     quadratic in (ω, q̇_e).
 
     Shapes: rotation (3, 3); omega, gravity (3,) world; qe, dqe (N,); stiffness, damping (N, N).
-    Returns M (6+N, 6+N) symmetric and c (6+N,).
+    Returns M (6+N, 6+N) symmetric and c (6+N,). Compiled (:func:`_floating_frame`); the first call of a process
+    loads it from numba's cache.
     """
-    R = rotation
-    N = inv.S1.shape[1]
-    P1f, linear, quadratic = inv.flat
-    wb = R.T @ omega  # body-axes angular velocity
-    rates = np.array((qe, dqe))  # (2, N): every map below is applied to q_e and q̇_e in one product
-    first = rates @ linear.T  # (2, 15): [S1 x, H1 x, P1 x] for x = q_e, q̇_e
-    second = (rates @ quadratic).reshape(2, 9, N)  # Σ_n P2[:, :, n, :] x_n
-    s = inv.s0 + first[0, :3]  # Σ m ρ, ρ = u + Φ_d q_e
-    F = P1f + second[0]  # F[(b, c), l] = Σ m ρ_b Φ_d[c, l]
-    F_rates = rates @ F.T  # (2, 9): F q_e, F q̇_e
-    theta = inv.P0 + first[0, 6:].reshape(3, 3).T + F_rates[0].reshape(3, 3)  # Σ m ρ ρᵀ
-    trace = theta[0, 0] + theta[1, 1] + theta[2, 2]  # np.trace's order, without its ~1 µs overhead
-    i_body = trace * _EYE3 - theta + inv.J0  # I_0p in body axes
-    m_we_body = _EPS9 @ F + inv.H1  # Σ m ρ̂ Φ_d + Σ J Φ_r
+    vectors = (as_compiled(a) for a in (rotation, omega, qe, dqe, gravity, stiffness, damping))
+    return _floating_frame(*inv.kernel_arrays, *vectors)
 
-    M = np.empty((6 + N, 6 + N))
-    M[:3, :3] = inv.mass_block
-    rs = R @ s
-    M[3:6, :3] = pin.skew(rs)
-    M[:3, 3:6] = -M[3:6, :3]  # M Ŝ_rᵀ
-    M[:3, 6:] = R @ inv.S1  # M S_de
-    M[3:6, 3:6] = R @ i_body @ R.T  # I_0p
-    M[3:6, 6:] = R @ m_we_body  # M S_re
+
+@numba.njit(cache=True)
+def _floating_frame(m, s0, S1, P0, P1, P2, J0, H1, Mee, rotation, omega, qe, dqe, gravity, stiffness, damping):
+    """:func:`floating_frame_dynamics` on the invariants' :attr:`~FloatingFrameInvariants.kernel_arrays`
+    (C-contiguous float64 arrays throughout). Loops over the small (3 × 3, 9 × N) blocks; products with R as
+    :func:`coopdyn._compiled.matmul` products."""
+    R = rotation
+    N = qe.shape[0]
+    wb = matvec(R.T, omega)  # body-axes angular velocity
+    s = s0 + matvec(S1, qe)  # Σ m ρ, ρ = u + Φ_d q_e
+    s1_rate = matvec(S1, dqe)  # Σ m Φ_d q̇_e
+    h1_rate = matvec(H1, dqe)  # Σ J Φ_r q̇_e
+    # F[(b, c), l] = Σ m ρ_b Φ_d[c, l] = P1 + Σ_n q_e,n P2[n];
+    # X[(b, a), l] = Σ_n q̇_e,n P2[n] = Σ m Φ_d[a, l] (Φ_d q̇_e)_b
+    F = P1 + matvec(P2.T, qe).reshape(9, N)
+    X = matvec(P2.T, dqe).reshape(9, N)
+    F_qe = matvec(F, qe)
+    F_dqe = matvec(F, dqe)
+    P1_qe = matvec(P1, qe)
+    theta = np.empty((3, 3))  # Σ m ρ ρᵀ
+    for a in range(3):
+        for b in range(3):
+            theta[a, b] = P0[a, b] + P1_qe[3 * b + a] + F_qe[3 * a + b]
+    trace = theta[0, 0] + theta[1, 1] + theta[2, 2]
+    i_body = J0 - theta  # I_0p in body axes: tr(Θ) I − Θ + J0
+    for a in range(3):
+        i_body[a, a] += trace
+    m_we_body = H1.copy()  # Σ m ρ̂ Φ_d + Σ J Φ_r: rows (ε_abc F[(b, c)])_a
+    m_we_body[0] += F[5] - F[7]
+    m_we_body[1] += F[6] - F[2]
+    m_we_body[2] += F[1] - F[3]
+
+    M = np.zeros((6 + N, 6 + N))
+    rs = matvec(R, s)
+    for a in range(3):
+        M[a, a] = m
+    M[3, 1], M[3, 2], M[4, 0], M[4, 2], M[5, 0], M[5, 1] = -rs[2], rs[1], rs[2], -rs[0], -rs[1], rs[0]  # (R s)^
+    for a in range(3):
+        for b in range(3):
+            M[a, 3 + b] = -M[3 + a, b]  # M Ŝ_rᵀ
+    M[:3, 6:] = matmul(R, S1)  # M S_de
+    M[3:6, 3:6] = matmul(matmul(R, i_body), R.T)  # I_0p
+    M[3:6, 6:] = matmul(R, m_we_body)  # M S_re
     M[6:, :6] = M[:6, 6:].T
-    M[6:, 6:] = inv.Mee  # m_ee
+    M[6:, 6:] = Mee  # m_ee
 
     # velocity terms [f_c; n_c; Q_c] in body axes, then rotated to world
-    w_hat = pin.skew(wb)
-    f_b = w_hat @ (w_hat @ s + 2.0 * first[1, :3])  # ω×(ω×s) + 2 ω×(S1 q̇_e)
-    G = F_rates[1].reshape(3, 3).T  # Σ m (Φ_d q̇_e) ρᵀ
-    n_b = w_hat @ (i_body @ wb + first[1, 3:6]) + 2.0 * (wb * (G[0, 0] + G[1, 1] + G[2, 2]) - G @ wb)
-    X = second[1]  # X[(b, a), l] = Σ m Φ_d[a, l] (Φ_d q̇_e)_b
-    # (ω̂ω̂)ᵀ = ω̂ω̂ and ω̂ᵀ = −ω̂: the flattened transposes the contractions need, without copies.
-    q_c = (w_hat @ w_hat).reshape(9) @ F - 2.0 * (w_hat.reshape(9) @ X)
+    f_b = cross(wb, cross(wb, s) + 2.0 * s1_rate)  # ω×(ω×s) + 2 ω×(S1 q̇_e)
+    spin = matvec(i_body, wb) + h1_rate
+    n_b = cross(wb, spin)
+    g_trace = F_dqe[0] + F_dqe[4] + F_dqe[8]  # G = Σ m (Φ_d q̇_e) ρᵀ, G[a, b] = F_dqe[3 b + a]
+    for a in range(3):
+        n_b[a] += 2.0 * (wb[a] * g_trace - (F_dqe[a] * wb[0] + F_dqe[3 + a] * wb[1] + F_dqe[6 + a] * wb[2]))
+    w_hat = np.array([[0.0, -wb[2], wb[1]], [wb[2], 0.0, -wb[0]], [-wb[1], wb[0], 0.0]])
+    # (ω̂ω̂)ᵀ = ω̂ω̂ and ω̂ᵀ = −ω̂: the flattened transposes the contractions need.
+    q_c = matvec(F.T, matmul(w_hat, w_hat).reshape(9)) - 2.0 * matvec(X.T, w_hat.reshape(9))
     c = np.empty(6 + N)
-    c[:3] = R @ f_b
-    c[3:6] = R @ n_b
-    c[6:] = q_c + stiffness @ qe + damping @ dqe
-    c -= M[:, :3] @ gravity  # eq. (8): v̇_p − g
+    c[:3] = matvec(R, f_b)
+    c[3:6] = matvec(R, n_b)
+    c[6:] = q_c + matvec(stiffness, qe) + matvec(damping, dqe)
+    for r in range(6 + N):  # eq. (8): v̇_p − g
+        c[r] -= M[r, 0] * gravity[0] + M[r, 1] * gravity[1] + M[r, 2] * gravity[2]
     return M, c
 
 

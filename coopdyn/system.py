@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from coopdyn import coupling
+from coopdyn import _compiled, coupling
+from coopdyn._compiled import as_compiled
 from coopdyn.arm import Arm, _check_conditioning, _pose_error, selection_matrix
 from coopdyn.errors import DynamicsError, KinematicsError, ModelError, StateError
 from coopdyn.objects import PLANAR_AXES, floating_frame_dynamics
@@ -34,6 +35,7 @@ CLOSURE_TOL = 1e-6
 MAX_MAGNITUDE = 1e12
 #: Largest 2-norm condition number of an arm's grasp Jacobian L_iᵀ J_i the models accept.
 MAX_JACOBIAN_CONDITION = 1e9
+_NO_TORQUES = np.empty(0)  # _check_state without torques (writable: see as_compiled)
 
 
 @dataclass(frozen=True)
@@ -53,19 +55,6 @@ class State:
     twist: np.ndarray
     qe: np.ndarray
     dqe: np.ndarray
-
-
-@dataclass(frozen=True, slots=True)
-class _Closure:
-    """What closing the loops computes on the way, for the equation that follows: the grasps' kinematics, the
-    selected grasp map G_L (c, n), the block-diagonal grasp Jacobian J_L (c, nq) at the closed q and its inverse, and
-    the closure residual the inverse kinematics reached (:meth:`CooperativeSystem.closure_residual` at the state)."""
-
-    grasps: coupling.GraspKinematics
-    grasp_map: np.ndarray
-    grasp_jacobian: np.ndarray
-    grasp_jacobian_inverse: np.ndarray
-    residual: float
 
 
 @dataclass(frozen=True)
@@ -182,7 +171,9 @@ class CooperativeSystem:
         # eq. (8) on the motion basis: B's columns are unit vectors, so Tᵀ M T selects rows and columns exactly.
         rigid_axes = PLANAR_AXES if motion == "planar" else tuple(range(6))
         self._object_rows = np.array([*rigid_axes, *range(6, 6 + self.n_modes)])
+        self._grasp_frames = np.array(self.grasps)
         offsets = np.cumsum([0] + [arm.nv for arm in self.arms])
+        self._offsets = offsets.astype(np.int64)
         self._joint_slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(offsets)]
         counts = np.cumsum([0] + [len(arm.actuated) for arm in self.arms])
         self._tau_slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(counts)]
@@ -194,6 +185,18 @@ class CooperativeSystem:
         )
         self.initial = initial
         self._classification: Classification | None = None
+        self._state_shapes = ((self.nq,), (self.nq,), (self.dim,), (self.n_modes,), (self.n_modes,), (4, 4))
+        # The compiled pass's constant arguments, as C-contiguous writable copies: one numba specialisation serves
+        # every system (layout and read-only flags are part of a compiled function's signature).
+        obj = self.object
+        self._constants = (
+            tuple(as_compiled(a) for a in obj.invariants.kernel_arrays),
+            *(as_compiled(a) for a in (obj.stiffness, obj.damping, self.gravity)),
+            as_compiled(self._object_rows, np.dtype(np.int64)),
+            *(as_compiled(a) for a in (self._grasp_points, self._grasp_mode_stack, self.basis, self._selection)),
+            *(as_compiled(a, np.dtype(np.int64)) for a in (self._offsets, self.actuated_dofs)),
+            as_compiled(self._grasp_frames),
+        )
 
     # ------------------------------------------------------------------ construction checks
     def _modes_at_grasp(self, index: int) -> np.ndarray:
@@ -247,9 +250,10 @@ class CooperativeSystem:
 
     def _close(
         self, pose: np.ndarray, twist: np.ndarray, qe: np.ndarray, dqe: np.ndarray, seeds: Sequence[np.ndarray]
-    ) -> tuple[State, _Closure]:
-        """:meth:`state_from_object` for checked inputs; also returns what it computed on the way (:class:`_Closure`):
-        the joint velocities are ``q̇ = J_L⁻¹ G_L ν`` (eq. (14)), with J_L from the inverse kinematics."""
+    ) -> tuple[State, float]:
+        """:meth:`state_from_object` for checked inputs; also returns the closure residual the inverse kinematics
+        reached (:meth:`closure_residual` at the state). The joint velocities are ``q̇ = J_L⁻¹ G_L ν`` (eq. (14)),
+        with J_L from the inverse kinematics."""
         grasps = self._grasp_kinematics(pose[:3, :3], (self.basis @ twist)[3:], qe, dqe)
         grasp_jacobian = np.zeros((self.nq, self.nq))
         q = np.empty(self.nq)
@@ -261,7 +265,7 @@ class CooperativeSystem:
         inverse = self._grasp_jacobian_inverse(grasp_jacobian)
         grasp_map = self._selection.T @ grasps.grasp_maps.reshape(-1, self.dim + self.n_modes)
         dq = inverse @ (grasp_map @ np.concatenate((twist, dqe)))
-        return State(q, dq, pose, twist, qe, dqe), _Closure(grasps, grasp_map, grasp_jacobian, inverse, residual)
+        return State(q, dq, pose, twist, qe, dqe), residual
 
     def _grasp_kinematics(
         self, rotation: np.ndarray, omega: np.ndarray, qe: np.ndarray, dqe: np.ndarray
@@ -277,7 +281,8 @@ class CooperativeSystem:
 
         One LU inverse for all arms (block-diagonal in, block-diagonal out: partial pivoting stays in each block).
         Its conditioning is bounded by the Frobenius norms, ``κ₂(J_Li) <= ‖J_L‖_F ‖J_L⁻¹‖_F`` for every block; only
-        when that bound exceeds the limit is each block's exact κ₂ computed by SVD, so the decision is exact.
+        when that bound exceeds the limit is each block's exact κ₂ computed (:meth:`_check_grasp_jacobians`), so the
+        decision is exact. :func:`coopdyn.coupling.equation_arrays` makes the same decision the same way.
         """
         try:
             inverse = np.linalg.inv(grasp_jacobian)
@@ -285,14 +290,19 @@ class CooperativeSystem:
         except np.linalg.LinAlgError:
             inverse, bound = None, math.inf
         if not bound <= MAX_JACOBIAN_CONDITION:
-            for arm, sl in zip(self.arms, self._joint_slices, strict=True):
-                try:
-                    _check_conditioning(grasp_jacobian[sl, sl], arm.name, MAX_JACOBIAN_CONDITION)
-                except KinematicsError as error:
-                    raise KinematicsError(f"{self.name}: {error} ({arm.urdf_path})") from None
-            if inverse is None:  # pragma: no cover - an exactly singular LU has an infinite condition number
-                raise KinematicsError(f"{self.name}: the grasp Jacobians are singular at this configuration")
+            self._check_grasp_jacobians(grasp_jacobian)
+        if inverse is None:  # pragma: no cover - an exactly singular LU has an infinite condition number
+            raise KinematicsError(f"{self.name}: the grasp Jacobians are singular at this configuration")
         return inverse
+
+    def _check_grasp_jacobians(self, grasp_jacobian: np.ndarray) -> None:
+        """:class:`KinematicsError` naming the arm (and its URDF) whose block ``L_iᵀ J_i`` of ``grasp_jacobian``
+        (nq, nq) has a 2-norm condition number above ``MAX_JACOBIAN_CONDITION``."""
+        for arm, sl in zip(self.arms, self._joint_slices, strict=True):
+            try:
+                _check_conditioning(grasp_jacobian[sl, sl], arm.name, MAX_JACOBIAN_CONDITION)
+            except KinematicsError as error:
+                raise KinematicsError(f"{self.name}: {error} ({arm.urdf_path})") from None
 
     def grasp_target(self, index: int, pose: np.ndarray, qe: np.ndarray) -> np.ndarray:
         """World pose (4, 4) the grasp frame of arm ``index`` must reach: the deformed material frame at the grasp.
@@ -341,95 +351,99 @@ class CooperativeSystem:
         """
         if check:
             self._check_state(state)
-        return self._equation(state, None, check)
+        return self._equation(state, check)
 
     def _closed_equation(
         self, pose: np.ndarray, twist: np.ndarray, qe: np.ndarray, dqe: np.ndarray, q_guess: np.ndarray
     ) -> tuple[State, coupling.SystemEquation, float]:
-        """Close the loops and build eq. (24) in one go (the simulation's right-hand side), for checked inputs:
-        ``pose`` (4, 4), ``twist`` (dim,), ``qe``, ``dqe`` (N,), ``q_guess`` (nq,) IK seeds. The grasps' kinematics
-        and the grasp Jacobians of the inverse kinematics serve both. Also returns the closure residual reached."""
-        state, closure = self._close(pose, twist, qe, dqe, self.split_joints(q_guess))
-        return state, self._equation(state, closure, check=False), closure.residual
+        """Close the loops and build eq. (24) (the simulation's right-hand side), for checked inputs: ``pose``
+        (4, 4), ``twist`` (dim,), ``qe``, ``dqe`` (N,), ``q_guess`` (nq,) IK seeds. Also returns the closure
+        residual reached."""
+        state, residual = self._close(pose, twist, qe, dqe, self.split_joints(q_guess))
+        return state, self._equation(state, check=False), residual
 
-    def _equation(self, state: State, closure: _Closure | None, check: bool) -> coupling.SystemEquation:
-        """Eq. (24) at ``state``, reusing ``closure`` when the state was just closed (else the grasp kinematics and
-        Jacobians are computed here); ``check``: refuse a state whose loops are not closed."""
-        rotation = state.pose[:3, :3]
-        omega = (self.basis @ state.twist)[3:]
-        object_mass, object_bias = self._object_dynamics(rotation, omega, state.qe, state.dqe)
-        nq = self.nq
-        arm_inertia = np.zeros((nq, nq))
-        arm_bias = np.empty(nq)
-        joint_drift = np.empty(nq)
-        grasp_jacobian = np.zeros((nq, nq)) if closure is None else closure.grasp_jacobian
-        poses = []
+    def _equation(self, state: State, check: bool) -> coupling.SystemEquation:
+        """Eq. (24) at ``state``: each arm's Pinocchio pass, then one compiled pass
+        (:func:`coopdyn.coupling.equation_arrays`); ``check``: refuse a state whose loops are not closed. Errors
+        name the arm (singular grasp Jacobian) or the state."""
+        arguments = self._compiled_arguments(state, check)
+        try:
+            terms, checks, bound = coupling.equation_arrays(*arguments)
+        except np.linalg.LinAlgError:  # J_L singular: name the arm
+            self._refuse(state, check)
+            raise  # pragma: no cover - a singular block has an infinite condition number
+        if check:
+            self._check_closure(state, *checks)
+        if not bound <= MAX_JACOBIAN_CONDITION:
+            self._check_grasp_jacobians(terms[8])
+        return coupling.SystemEquation(*terms, self.actuated_dofs, self.dim)
+
+    def _direct(self, state: State, tau: np.ndarray) -> np.ndarray:
+        """ν̇ (n,) of the direct model at a checked ``state`` for checked torques ``tau`` (a,), in one compiled pass
+        (:func:`coopdyn.coupling.direct_arrays`) that hands back ν̇ alone; any doubt (closure estimate, conditioning
+        bound, inertia, finiteness) is settled by :meth:`equation`'s exact checks and messages."""
+        arguments = self._compiled_arguments(state, True)
+        try:
+            dnu, closed, bound, status = coupling.direct_arrays(tau, CLOSURE_TOL, *arguments)
+        except np.linalg.LinAlgError:  # J_L singular: name the arm
+            self._refuse(state, True)
+            raise  # pragma: no cover - a singular block has an infinite condition number
+        if not (closed and bound <= MAX_JACOBIAN_CONDITION):
+            self._equation(state, check=True)  # raises with the arm's or the state's name, or passes
+        if status == 1:
+            raise DynamicsError(f"{self.name}: {coupling._NOT_POSITIVE}")
+        return self._finite(dnu, "acceleration") if status else dnu
+
+    def _refuse(self, state: State, check: bool) -> None:
+        """Raise the error that explains a singular J_L at ``state``: loops not closed (``check``), else the arm."""
+        if check:
+            n_arms = len(self.arms)
+            self._check_closure(state, np.full(n_arms, np.inf), np.zeros(n_arms), np.zeros(n_arms))
+        self._check_grasp_jacobians(self._world_grasp_jacobian(state))
+
+    def _compiled_arguments(self, state: State, check: bool) -> tuple:
+        """The arguments of :func:`coopdyn.coupling.equation_arrays` at ``state``: the system's constants, the
+        state's arrays, the arms' Pinocchio passes (:meth:`_equation_inputs`) and ``check``."""
+        state_arrays, arm_arrays = self._equation_inputs(state)
+        return (*self._constants, *state_arrays, *arm_arrays, check)
+
+    def _equation_inputs(self, state: State) -> tuple[tuple, tuple]:
+        """The per-call arguments of :func:`coopdyn.coupling.equation_arrays` at ``state``: the state's arrays
+        ``(pose, twist, qe, dqe, dq)``, and each arm's Pinocchio pass (:meth:`coopdyn.Arm._joint_space`) as tuples
+        over the arms ``(A_i, c_i, J̇_i q̇_i, J_i, grasp poses, bases)``."""
+        passes = [
+            arm._joint_space(state.q[sl], state.dq[sl]) for arm, sl in zip(self.arms, self._joint_slices, strict=True)
+        ]
+        inertias, biases, drifts, jacobians, poses = zip(*passes, strict=True)
+        # A_i is symmetric, and its transpose C-ordered like every other array here: one compiled signature.
+        inertias = tuple(inertia.T for inertia in inertias)
+        bases = tuple(arm._base for arm in self.arms)  # read per call: an arm's base may be moved after construction
+        state_arrays = tuple(as_compiled(a) for a in (state.pose, state.twist, state.qe, state.dqe, state.dq))
+        return state_arrays, (inertias, biases, drifts, jacobians, poses, bases)
+
+    def _world_grasp_jacobian(self, state: State) -> np.ndarray:
+        """``J_L = blockdiag(L_iᵀ J_i)`` (nq, nq), world axes, from each arm's :meth:`coopdyn.Arm.terms`."""
+        grasp_jacobian = np.zeros((self.nq, self.nq))
         for arm, sl, selection in zip(self.arms, self._joint_slices, self.selections, strict=True):
-            inertia, bias, drift, jacobian, pose = arm._joint_space(state.q[sl], state.dq[sl], full=closure is None)
-            arm_inertia[sl, sl] = inertia
-            arm_bias[sl] = bias
-            joint_drift[sl] = selection.T @ drift
-            if closure is None:
-                grasp_jacobian[sl, sl] = selection.T @ jacobian
-                poses.append(pose)
-        if closure is None:
-            grasps = self._grasp_kinematics(rotation, omega, state.qe, state.dqe)
-            grasp_map = self._selection.T @ grasps.grasp_maps.reshape(-1, self.dim + self.n_modes)
-            if check:
-                self._check_closure(state, poses, grasp_jacobian, grasp_map)
-            inverse = self._grasp_jacobian_inverse(grasp_jacobian)
-        else:
-            grasps, grasp_map, inverse = closure.grasps, closure.grasp_map, closure.grasp_jacobian_inverse
-        return coupling.system_equation(
-            object_mass,
-            object_bias,
-            grasp_map,
-            self._selection.T @ grasps.drifts.reshape(-1),
-            arm_inertia,
-            arm_bias,
-            grasp_jacobian,
-            inverse,
-            joint_drift,
-            self.actuated_dofs,
-            self.dim,
-        )
+            grasp_jacobian[sl, sl] = selection.T @ arm._terms(state.q[sl], state.dq[sl]).J
+        return grasp_jacobian
 
-    def _object_dynamics(
-        self, rotation: np.ndarray, omega: np.ndarray, qe: np.ndarray, dqe: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The object's eq. (8) on the motion basis, ``Tᵀ M T`` (n, n) and ``Tᵀ c`` (n,), for p's rotation (3, 3)
-        and ω (3,) in world axes and checked q_e, q̇_e (N,)."""
-        obj = self.object
-        mass, bias = floating_frame_dynamics(
-            obj.invariants, rotation, omega, qe, dqe, self.gravity, obj.stiffness, obj.damping
-        )
-        if self.motion == "planar":
-            rows = self._object_rows
-            return mass[rows][:, rows], bias[rows]
-        return mass, bias
+    def _check_closure(self, state: State, closure: np.ndarray, mismatch: np.ndarray, scale: np.ndarray) -> None:
+        """Refuse ``state`` unless its loops are closed: the grasp frames' poses at ``state.q`` reach the object's
+        deformed grasp frames (``CLOSURE_TOL``), and eq. (14) holds: every arm's selected grasp twist
+        ``L_iᵀ J_i q̇_i`` equals the object's ``L_iᵀ G_i ν`` within ``CLOSURE_TOL`` relative to it.
 
-    def _check_closure(
-        self,
-        state: State,
-        poses: list[np.ndarray],
-        grasp_jacobian: np.ndarray,
-        grasp_map: np.ndarray,
-    ) -> None:
-        """Refuse ``state`` unless its loops are closed: the grasp frames' poses (4, 4) at ``state.q`` reach the
-        object's deformed grasp frames (``CLOSURE_TOL``), and eq. (14) holds: every arm's selected grasp twist
-        ``L_iᵀ J_i q̇_i`` equals the object's ``L_iᵀ G_i ν`` within ``CLOSURE_TOL`` relative to it."""
-        residual = self._closure_residual(state, poses)
-        if not residual <= CLOSURE_TOL:
-            raise StateError(
-                f"{self.name}: the state's loops are not closed (closure residual {residual:.3g} > "
-                f"{CLOSURE_TOL:g}); build states with state_from_object()"
-            )
-        object_twists = grasp_map @ np.concatenate((state.twist, state.dqe))
-        mismatch = np.abs(grasp_jacobian @ state.dq - object_twists)
-        magnitude = np.abs(object_twists)
-        for arm, sl in zip(self.arms, self._joint_slices, strict=True):
-            residual = float(mismatch[sl].max())
-            if not residual <= CLOSURE_TOL * (1.0 + float(magnitude[sl].max())):
+        ``closure``, ``mismatch``, ``scale`` (n_arms,) are :func:`coopdyn.coupling.equation_arrays`' ``checks``;
+        a pose estimate above the tolerance is decided by the exact :meth:`closure_residual` (Pinocchio's log3)."""
+        if not closure.max() <= CLOSURE_TOL:
+            residual = self.closure_residual(state)
+            if not residual <= CLOSURE_TOL:
+                raise StateError(
+                    f"{self.name}: the state's loops are not closed (closure residual {residual:.3g} > "
+                    f"{CLOSURE_TOL:g}); build states with state_from_object()"
+                )
+        for arm, residual, magnitude in zip(self.arms, mismatch.tolist(), scale.tolist(), strict=True):
+            if not residual <= CLOSURE_TOL * (1.0 + magnitude):
                 raise StateError(
                     f"{self.name}: arm {arm.name!r}: the state's joint velocities do not match the object's twist "
                     f"(eq. (14) residual {residual:.3g}); build states with state_from_object()"
@@ -486,8 +500,7 @@ class CooperativeSystem:
 
     def direct_dynamics(self, state: State, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Direct model: object acceleration V̇_p (dim,) and elastic accelerations q̈_e (N,) from torques (a,)."""
-        tau = self._vector("tau", tau, self.n_actuated, default=False)
-        dnu = self._finite(coupling.solve_direct(self.equation(state), tau), "acceleration")
+        dnu = self._direct(state, self._check_state(state, tau))
         return dnu[: self.dim], dnu[self.dim :]
 
     def direct_dynamics_batch(self, states, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -687,8 +700,18 @@ class CooperativeSystem:
 
         Potential energies are relative to each arm's root height and to p's origin at the world origin.
         """
-        object_mass, _ = self._object_dynamics(state.pose[:3, :3], (self.basis @ state.twist)[3:], state.qe, state.dqe)
-        return self._energy(state, object_mass)
+        obj, rows = self.object, self._object_rows
+        mass, _ = floating_frame_dynamics(
+            obj.invariants,
+            state.pose[:3, :3],
+            (self.basis @ state.twist)[3:],
+            state.qe,
+            state.dqe,
+            self.gravity,
+            obj.stiffness,
+            obj.damping,
+        )
+        return self._energy(state, mass[np.ix_(rows, rows)])
 
     def _energy(self, state: State, object_mass: np.ndarray) -> dict[str, float]:
         """:meth:`energy` given the object's inertia of eq. (8) on the motion basis (n, n), e.g. the one
@@ -716,8 +739,9 @@ class CooperativeSystem:
         return parts
 
     # ------------------------------------------------------------------ input checks
-    def _check_state(self, state: State) -> None:
-        """Shapes, finiteness and the pose of ``state`` (its closure is checked by :meth:`equation`)."""
+    def _check_state(self, state: State, tau=None) -> np.ndarray:
+        """Shapes, finiteness and the pose of ``state`` (its closure is checked by :meth:`equation`), and of actuated
+        torques ``tau`` (a,) if given; returns them checked (empty without)."""
         if not isinstance(state, State):
             raise StateError(f"{self.name}: expected a coopdyn State, got {type(state).__name__}")
         vectors = (
@@ -727,16 +751,22 @@ class CooperativeSystem:
             ("qe", state.qe, self.n_modes),
             ("dqe", state.dqe, self.n_modes),
         )
-        # Well-formed float vectors are checked in one reduction; anything else, or a failure, goes through
-        # _finite_vector one by one for the precise message.
+        torques = _NO_TORQUES if tau is None else tau
+        values = (state.q, state.dq, state.twist, state.qe, state.dqe, state.pose, torques)
+        shapes = (*self._state_shapes, (0,) if tau is None else (self.n_actuated,))
+        # Well-formed arrays are checked in one compiled pass; anything else, or a failure, goes through the checks
+        # one by one for the precise message.
         well_formed = all(
-            isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == (size,)
-            for _, value, size in vectors
+            value is as_compiled(value) and value.shape == shape for value, shape in zip(values, shapes, strict=True)
         )
-        if not (well_formed and np.abs(np.concatenate([v for _, v, _ in vectors])).max() <= MAX_MAGNITUDE):
-            for label, value, size in vectors:
-                _finite_vector(f"{self.name}: {label}", value, size, error=StateError, copy=False)
+        if well_formed and _compiled.state_is_valid(*values, MAX_MAGNITUDE, self.motion == "planar"):
+            return torques
+        if tau is not None:
+            torques = self._vector("tau", tau, self.n_actuated, default=False)
+        for label, value, size in vectors:
+            _finite_vector(f"{self.name}: {label}", value, size, error=StateError, copy=False)
         self._check_pose("pose", state.pose)
+        return torques
 
     def _vector(self, label: str, value, size: int, default: bool = True) -> np.ndarray:
         if value is None:

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import scipy.linalg
 
 import coopdyn
-from coopdyn import coupling
+from coopdyn import _compiled, coupling
 from coopdyn.arm import ArmTerms, operational_terms
 from coopdyn.config import load
 from coopdyn.simulate import _ObjectCoordinates
@@ -151,7 +153,9 @@ def test_joint_space_assembly_equals_the_papers_operational_form(systems, case):
         assert np.max(np.abs(got - expected)) <= 1e-12 * np.max(np.abs(expected))
 
 
-def test_spd_solve_equals_scipy_cholesky():
+def test_spd_solve_agrees_with_scipy_cholesky():
+    """The compiled scaled Cholesky against scipy's on the same Jacobi-scaled system (cond ~1e9 unscaled), for one
+    and several right-hand sides, and its refusal of an indefinite matrix (LAPACK potrf's info > 0)."""
     rng = np.random.default_rng(5)
     X = rng.standard_normal((25, 25))
     matrix = X @ X.T + 25 * np.diag(10.0 ** rng.uniform(-3, 6, 25))
@@ -159,12 +163,20 @@ def test_spd_solve_equals_scipy_cholesky():
     scale = 1.0 / np.sqrt(np.abs(np.diag(matrix)))
     factor = scipy.linalg.cho_factor(matrix * scale[:, None] * scale[None, :], check_finite=False)
     expected = scale[:, None] * scipy.linalg.cho_solve(factor, scale[:, None] * rhs, check_finite=False)
-    np.testing.assert_array_equal(coupling._spd_solve(matrix, rhs), expected)
-    # One right-hand side against scipy's one-column solve: BLAS may order a 1- and a 4-column solve differently.
-    column = scale * scipy.linalg.cho_solve(factor, scale * rhs[:, 0], check_finite=False)
-    np.testing.assert_array_equal(coupling._spd_solve(matrix, rhs[:, 0]), column)
+    # Both backward stable on the scaled system (condition 5.4): its solutions D⁻¹ x measured 6e-16 apart.
+    for got, want in (
+        (coupling._spd_solve(matrix, rhs), expected),
+        (coupling._spd_solve(matrix, rhs[:, 0]), expected[:, 0]),
+    ):
+        assert got.shape == want.shape
+        unscale = 1.0 / (scale if want.ndim == 1 else scale[:, None])
+        assert np.max(np.abs((got - want) * unscale)) < 1e-14 * np.max(np.abs(want * unscale))
     with pytest.raises(coopdyn.DynamicsError, match="not positive definite"):
         coupling._spd_solve(-matrix, rhs)
+    indefinite = matrix.copy()
+    indefinite[7, 7] = -indefinite[7, 7]
+    with pytest.raises(coopdyn.DynamicsError, match="not positive definite"):
+        coupling._spd_solve(indefinite, rhs)
 
 
 def test_rigid_transform_check_agrees_with_numpy():
@@ -264,3 +276,96 @@ def test_simulation_reuses_the_equation_of_the_last_right_hand_side(systems):
     np.testing.assert_allclose(fresh.mass, expected.mass, rtol=1e-12)
     with pytest.raises(coopdyn.SimulationError, match="non-finite"):
         coordinates.closed(0.0, np.full_like(y, np.nan))
+
+
+# ---------------------------------------------------------------------------------- the compiled hot path (numba)
+
+
+def test_compiled_exp3_and_small_rotation_log_match_pinocchio():
+    rng = np.random.default_rng(3)
+    for scale in (0.0, 1e-12, 1e-6, 1e-4, 1e-2, 1.0, 3.0):
+        phi = scale * rng.standard_normal(3)
+        np.testing.assert_allclose(_compiled.exp3(phi), pin.exp3(phi), rtol=0, atol=1e-15)  # measured <= 2.3e-16
+    for angle in (0.0, 1e-9, 1e-6, 9e-4):  # below 1e-3 rad the cheap log3 is exact to rounding
+        phi = angle * rng.standard_normal(3) / np.sqrt(3)
+        np.testing.assert_allclose(_compiled.small_rotation_log(pin.exp3(phi)), pin.log3(pin.exp3(phi)), atol=1e-18)
+    assert np.isinf(_compiled.small_rotation_log(pin.exp3(np.array([0.0, 0.0, 2e-3])))).all()  # defers to log3
+    assert np.isinf(_compiled.small_rotation_log(pin.exp3(np.array([0.0, 0.0, 3.1])))).all()
+
+
+@pytest.mark.parametrize("case", ["flexible", "spatial_ur5_beam"])
+def test_compiled_closure_estimate_equals_the_exact_residual(systems, case):
+    """equation_arrays' per-arm pose error against closure_residual (Pinocchio's log3) for a state whose object is
+    moved off the arms by a small rigid motion, and the refusal that follows."""
+    system = systems[case]
+    state = moving_state(system, np.random.default_rng(8))
+    assert system.closure_residual(state) < 1e-10
+    for offset in (1e-9, 1e-5):
+        shift = system.basis @ np.full(system.dim, offset)
+        moved = replace(state, pose=state.pose @ pin.exp6(shift).homogeneous)
+        _, checks, _ = coupling.equation_arrays(*system._compiled_arguments(moved, True))
+        exact = system.closure_residual(moved)
+        assert abs(checks[0].max() - exact) <= 1e-12 * max(exact, 1e-9)
+    with pytest.raises(coopdyn.StateError, match="not closed"):
+        system.direct_dynamics(moved, np.zeros(system.n_actuated))
+
+
+@pytest.mark.parametrize("case", ["rigid", "flexible", "articulated", "spatial_ur5_beam"])
+def test_direct_fast_path_equals_equation_then_solve(systems, case):
+    system = systems[case]
+    state = moving_state(system, np.random.default_rng(9))
+    tau = np.random.default_rng(10).standard_normal(system.n_actuated)
+    dtwist, ddqe = system.direct_dynamics(state, tau)
+    dnu = coupling.solve_direct(system.equation(state), tau)
+    # The same solve; only W_s τ − bias is summed in another order (numpy's BLAS): measured 5e-14 apart.
+    assert np.max(np.abs(np.r_[dtwist, ddqe] - dnu)) <= 1e-12 * np.max(np.abs(dnu))
+
+
+def test_state_checks_accept_any_layout_and_name_the_culprit(systems):
+    """The one-pass compiled check and the precise one agree: a strided, read-only or integer-free copy of a
+    valid state gives the same accelerations; NaN and a non-rigid pose are refused by name."""
+    system = systems["flexible"]
+    state = moving_state(system, np.random.default_rng(11))
+    tau = np.linspace(-1.0, 1.0, system.n_actuated)
+    expected = system.direct_dynamics(state, tau)
+    strided = np.zeros((system.n_modes, 2))
+    strided[:, 0] = state.qe
+    frozen = state.dq.copy()
+    frozen.setflags(write=False)
+    for variant in (replace(state, qe=strided[:, 0]), replace(state, dq=frozen), replace(state, pose=state.pose.T.T)):
+        got = system.direct_dynamics(variant, tau[::-1][::-1])
+        np.testing.assert_array_equal(np.r_[got], np.r_[expected])
+    bad = state.qe.copy()
+    bad[3] = np.nan
+    with pytest.raises(coopdyn.StateError, match="qe"):
+        system.direct_dynamics(replace(state, qe=bad), tau)
+    sheared = state.pose.copy()
+    sheared[0, 1] += 1e-6
+    with pytest.raises(coopdyn.StateError, match="rigid transform"):
+        system.direct_dynamics(replace(state, pose=sheared), tau)
+    with pytest.raises(coopdyn.StateError, match="tau"):
+        system.direct_dynamics(state, np.full(system.n_actuated, np.inf))
+
+
+def test_system_equation_from_the_stacked_terms_equals_the_compiled_pass(systems):
+    """coupling.system_equation, the documented pure function, rebuilds eq. (24) from SystemEquation's own inputs."""
+    system = systems["spatial_ur5_beam"]
+    equation = system.equation(moving_state(system, np.random.default_rng(12)))
+    K, d = equation.joint_map, equation.joint_offset
+    object_bias = equation.bias - K.T @ (equation.arm_inertia @ d + equation.arm_bias)  # c_obj, eq. (24)
+    rebuilt = coupling.system_equation(
+        equation.object_mass,
+        object_bias,
+        equation.grasp_map,
+        equation.grasp_drift,
+        equation.arm_inertia,
+        equation.arm_bias,
+        equation.grasp_jacobian,
+        equation.grasp_jacobian_inverse,
+        equation.joint_drift,
+        equation.actuated,
+        equation.dim,
+    )
+    for name in ("mass", "Ws", "joint_map", "joint_offset"):
+        np.testing.assert_array_equal(getattr(rebuilt, name), getattr(equation, name))
+    np.testing.assert_allclose(rebuilt.bias, equation.bias, rtol=0, atol=1e-12 * np.abs(equation.bias).max())
