@@ -757,7 +757,8 @@ class CooperativeSystem:
         # Well-formed arrays are checked in one compiled pass; anything else, or a failure, goes through the checks
         # one by one for the precise message.
         well_formed = all(
-            value is as_compiled(value) and value.shape == shape for value, shape in zip(values, shapes, strict=True)
+            type(value) is np.ndarray and value.shape == shape and value is as_compiled(value)
+            for value, shape in zip(values, shapes, strict=True)
         )
         if well_formed and _compiled.state_is_valid(*values, MAX_MAGNITUDE, self.motion == "planar"):
             return torques
