@@ -2,7 +2,8 @@
 compiled functions take.
 
 numba compiles each function once per argument signature and caches the machine code on disk (``cache=True``,
-in ``__pycache__``): the first call after an install compiles (seconds), later processes load it (~0.2 s). A
+in ``__pycache__``): the first call after an install compiles (about a minute for the whole hot path), later
+processes load it (~0.2 s). A
 signature includes every array's dtype, layout and read-only flag, so the callers hand over
 :func:`as_compiled` arrays only — one signature, one compilation.
 """

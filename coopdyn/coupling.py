@@ -118,7 +118,7 @@ def grasp_kinematics(
     Compiled (:func:`_grasp_kinematics`).
     """
     levers, grasp_maps, drifts = _grasp_kinematics(
-        *(np.ascontiguousarray(a, dtype=float) for a in (rotation, omega, points, modes, qe, dqe, basis))
+        *(as_compiled(a) for a in (rotation, omega, points, modes, qe, dqe, basis))
     )
     return GraspKinematics(levers=levers, grasp_maps=grasp_maps, drifts=drifts)
 
@@ -238,7 +238,7 @@ def system_equation(
     Compiled (:func:`_assemble`, which :meth:`coopdyn.CooperativeSystem.equation` runs inside one compiled pass).
     """
     object_mass, object_bias, grasp_map, grasp_drift, arm_inertia, arm_bias, inverse, joint_drift = (
-        np.ascontiguousarray(a, dtype=float)
+        as_compiled(a)
         for a in (
             object_mass,
             object_bias,
@@ -250,7 +250,7 @@ def system_equation(
             joint_drift,
         )
     )
-    actuated = np.ascontiguousarray(actuated, dtype=np.int64)
+    actuated = as_compiled(actuated, np.dtype(np.int64))
     joint_map, joint_offset, mass, bias, ws = _assemble(
         object_mass, object_bias, grasp_map, grasp_drift, arm_inertia, arm_bias, inverse, joint_drift, actuated
     )
@@ -273,7 +273,7 @@ def _assemble(object_mass, object_bias, grasp_map, grasp_drift, arm_inertia, arm
 
 
 @numba.njit(cache=True)
-def _equation_terms(
+def equation_arrays(
     invariants,
     stiffness,
     damping,
@@ -341,7 +341,7 @@ def _equation_terms(
     arm_bias = np.empty(nq)
     grasp_jacobian = np.zeros((nq, nq))  # J_L = blockdiag(L_iᵀ J_i), world axes
     joint_drift = np.empty(nq)  # L_iᵀ J̇_i q̇_i
-    closure = np.zeros(n_arms)
+    checks = np.zeros((3, n_arms))  # per arm: closure, velocity mismatch, velocity scale
     for i in range(n_arms):
         lo, hi = offsets[i], offsets[i + 1]
         arm_inertia[lo:hi, lo:hi] = arm_inertias[i]
@@ -358,14 +358,12 @@ def _equation_terms(
             error = np.empty(6)
             error[:3] = pose[:3, 3] + levers[i] - (matvec(base, arm_pose[:3, 3]) + bases[i][:3, 3])
             error[3:] = small_rotation_log(matmul(target, arm_rotation.T))
-            closure[i] = np.abs(matvec(selection_t, error)).max() if np.isfinite(error[3:]).all() else np.inf
+            checks[0, i] = np.abs(matvec(selection_t, error)).max() if np.isfinite(error[3:]).all() else np.inf
     inverse = np.linalg.inv(grasp_jacobian)
     bound = np.sqrt(np.sum(grasp_jacobian**2) * np.sum(inverse**2))
     joint_map, joint_offset, mass, bias, ws = _assemble(
         object_mass, object_bias, grasp_map, grasp_drift, arm_inertia, arm_bias, inverse, joint_drift, actuated
     )
-    checks = np.zeros((3, n_arms))  # closure, velocity mismatch, velocity scale
-    checks[0] = closure
     if check:
         nu = np.concatenate((twist, dqe))
         object_twists = matvec(grasp_map, nu)
@@ -378,19 +376,13 @@ def _equation_terms(
 
 
 @numba.njit(cache=True)
-def equation_arrays(*arguments):
-    """Eq. (24) from Python: :func:`_equation_terms`' ``(terms, checks, bound)`` for its arguments."""
-    return _equation_terms(*arguments)
-
-
-@numba.njit(cache=True)
 def direct_arrays(tau, closure_tol, *arguments):
     """The direct model in the same pass: ``(dnu, closed, bound, status)`` for actuated torques ``tau`` (a,) and
-    :func:`_equation_terms`' ``arguments``. ``dnu`` ν̇ (n,), by a Cholesky solve of eq. (24); ``closed`` whether
+    :func:`equation_arrays`' ``arguments``. ``dnu`` ν̇ (n,), by a Cholesky solve of eq. (24); ``closed`` whether
     every closure estimate is within ``closure_tol`` (the pose; the velocity relative to ``1 + max |L_iᵀ G_i ν|``);
     ``status`` 0, or 1 when the total inertia is not positive definite, 2 when ν̇ is not finite. Only ν̇ crosses
     back into Python (each returned array costs ~1 µs to hand over)."""
-    terms, checks, bound = _equation_terms(*arguments)
+    terms, checks, bound = equation_arrays(*arguments)
     mass, bias, ws = terms[0], terms[1], terms[2]
     closed = True
     for i in range(checks.shape[1]):

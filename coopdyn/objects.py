@@ -119,9 +119,9 @@ class FloatingFrameInvariants:
 
     @cached_property
     def kernel_arrays(self) -> tuple:
-        """The invariants as the compiled eq. (8) takes them (:func:`coopdyn._compiled.as_compiled` copies, not to be
-        modified): ``m, s0, S1, P0``, P1 as (9, N), P2 as (N, 9 N) — row n holding ``P2[:, :, n, :]`` (contracting
-        its third index from the left) — ``J0, H1, Mee``."""
+        """The invariants as the compiled eq. (8) takes them (:func:`coopdyn._compiled.as_compiled` arrays, not to be
+        modified; ``m`` a float): ``m, s0, S1, P0``, P1 as (9, N), P2 as (N, 9 N) — row n holding
+        ``P2[:, :, n, :]`` (contracting its third index from the left) — ``J0, H1, Mee``."""
         n = self.S1.shape[1]
         p1 = self.P1.reshape(9, n)
         p2 = self.P2.transpose(2, 0, 1, 3).reshape(n, 9 * n)

@@ -186,11 +186,11 @@ class CooperativeSystem:
         self.initial = initial
         self._classification: Classification | None = None
         self._state_shapes = ((self.nq,), (self.nq,), (self.dim,), (self.n_modes,), (self.n_modes,), (4, 4))
-        # The compiled pass's constant arguments, as C-contiguous writable copies: one numba specialisation serves
-        # every system (layout and read-only flags are part of a compiled function's signature).
+        # The compiled pass's constant arguments, as_compiled: one numba specialisation serves every system
+        # (layout and read-only flags are part of a compiled function's signature).
         obj = self.object
         self._constants = (
-            tuple(as_compiled(a) for a in obj.invariants.kernel_arrays),
+            obj.invariants.kernel_arrays,  # already in that form
             *(as_compiled(a) for a in (obj.stiffness, obj.damping, self.gravity)),
             as_compiled(self._object_rows, np.dtype(np.int64)),
             *(as_compiled(a) for a in (self._grasp_points, self._grasp_mode_stack, self.basis, self._selection)),

@@ -322,19 +322,26 @@ def test_direct_fast_path_equals_equation_then_solve(systems, case):
 
 
 def test_state_checks_accept_any_layout_and_name_the_culprit(systems):
-    """The one-pass compiled check and the precise one agree: a strided, read-only or integer-free copy of a
-    valid state gives the same accelerations; NaN and a non-rigid pose are refused by name."""
+    """The one-pass compiled check and the precise one agree: a strided, read-only or Fortran-ordered array in a
+    valid state, or strided torques, give the same accelerations; NaN and a non-rigid pose are refused by name."""
     system = systems["flexible"]
     state = moving_state(system, np.random.default_rng(11))
     tau = np.linspace(-1.0, 1.0, system.n_actuated)
-    expected = system.direct_dynamics(state, tau)
+    expected = np.concatenate(system.direct_dynamics(state, tau))
     strided = np.zeros((system.n_modes, 2))
     strided[:, 0] = state.qe
     frozen = state.dq.copy()
     frozen.setflags(write=False)
-    for variant in (replace(state, qe=strided[:, 0]), replace(state, dq=frozen), replace(state, pose=state.pose.T.T)):
-        got = system.direct_dynamics(variant, tau[::-1][::-1])
-        np.testing.assert_array_equal(np.r_[got], np.r_[expected])
+    wide_tau = np.zeros((system.n_actuated, 2))
+    wide_tau[:, 1] = tau
+    variants = (
+        (replace(state, qe=strided[:, 0]), tau),
+        (replace(state, dq=frozen), tau),
+        (replace(state, pose=np.asfortranarray(state.pose)), tau),
+        (state, wide_tau[:, 1]),
+    )
+    for variant, torques in variants:
+        np.testing.assert_array_equal(np.concatenate(system.direct_dynamics(variant, torques)), expected)
     bad = state.qe.copy()
     bad[3] = np.nan
     with pytest.raises(coopdyn.StateError, match="qe"):
